@@ -1,0 +1,1 @@
+"""drill_sim: real-time finite-element drillstring simulator."""

@@ -1,0 +1,429 @@
+"""Typed, validated configuration of a simulated rig, loaded from YAML.
+
+Every parameter is declared once here with its symbol, unit, meaning and default; the README's
+parameter table is generated from these declarations (``drill-sim params``). The models are
+frozen pydantic models with ``extra='forbid'``, so a misspelt key, a wrong type or a
+physically impossible value (a negative length, ID >= OD, a pipe wider than the hole) is
+refused with one line that names the key and the reason (:class:`ConfigError`).
+
+All values are SI; the only conversion happens at this edge (none so far: YAML holds SI).
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from drill_sim.errors import ConfigError
+
+
+def param(default: Any, unit: str, symbol: str, doc: str, **constraints: Any) -> Any:
+    """A documented config field: default, unit, symbol and meaning, plus pydantic bounds."""
+    return Field(default, description=doc, json_schema_extra={"unit": unit, "symbol": symbol}, **constraints)
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False, validate_default=True)
+
+
+class Material(_Model):
+    """Pipe steel (or the lab rig's polymer)."""
+
+    youngs_modulus: float = param(210e9, "Pa", "E", "Young's modulus", gt=0)
+    poisson_ratio: float = param(0.3, "-", "ν", "Poisson's ratio; G = E/(2(1+ν))", gt=-1, lt=0.5)
+    density: float = param(7850.0, "kg/m³", "ρ_s", "pipe material density", gt=0)
+
+
+class Stabiliser(_Model):
+    """A near-gauge stabiliser: reduced clearance and a larger contact radius at one node."""
+
+    distance_from_bit: float = param(..., "m", "x_s", "distance of the stabiliser above the bit", ge=0)
+    diameter: float = param(..., "m", "D_s", "blade diameter (contact diameter)", gt=0)
+
+
+class PipeSection(_Model):
+    """One run of pipe of uniform cross-section, listed from the top of the horizontal section."""
+
+    name: str = param("pipe", "-", "-", "label shown in outputs and mode tables")
+    length: float = param(..., "m", "L_k", "section length", gt=0)
+    outer_diameter: float = param(..., "m", "D_o", "outer diameter", gt=0)
+    inner_diameter: float = param(..., "m", "D_i", "inner (bore) diameter", ge=0)
+    stabilisers: tuple[Stabiliser, ...] = param((), "-", "-", "stabilisers in this section")
+
+    @model_validator(mode="after")
+    def _bore_inside_pipe(self) -> PipeSection:
+        if self.inner_diameter >= self.outer_diameter:
+            raise ValueError(
+                f"inner_diameter {self.inner_diameter} m must be smaller than outer_diameter {self.outer_diameter} m"
+            )
+        return self
+
+
+class Well(_Model):
+    """The borehole: a straight horizontal section below a vertical part lumped as a weight."""
+
+    hole_diameter: float = param(0.2159, "m", "D_h", "borehole diameter (8½ in)", gt=0)
+    vertical_length: float = param(
+        2000.0,
+        "m",
+        "L_v",
+        "length of the vertical part above the horizontal section; its buoyed weight W_v pushes "
+        "the horizontal string (force at the top = W_v - hook load) and its mass is lumped at the top node",
+        ge=0,
+    )
+    gravity: float = param(9.81, "m/s²", "g", "gravitational acceleration", ge=0)
+
+
+class Mesh(_Model):
+    max_element_length: float = param(10.0, "m", "l_max", "longest finite element allowed", gt=0)
+
+
+class Mud(_Model):
+    """Drilling fluid: buoyancy, added mass, damping and axial drag (paper eqs 17-25)."""
+
+    density: float = param(1200.0, "kg/m³", "ρ_f", "mud density", ge=0)
+    flow_rate: float = param(0.02, "m³/s", "Q", "circulation rate (pipe bore down, annulus up)", ge=0)
+    skin_friction_coefficient: float = param(
+        0.005, "-", "C_f", "Fanning skin-friction coefficient of the annular flow on the pipe (axial drag)", ge=0
+    )
+    lateral_damping: float = param(
+        200.0, "N·s/m²", "c_f", "viscous lateral damping of the mud per metre of pipe (eq 23's k)", ge=0
+    )
+
+
+class Contact(_Model):
+    """Pipe-borehole contact (eq 9) and wall friction (eq 10, read as MODEL-NOTES says)."""
+
+    wall_stiffness: float = param(
+        5e6, "N/m²", "k_im", "penalty stiffness of the wall per metre of pipe (force per penetration per length)", gt=0
+    )
+    wall_damping: float = param(2e3, "N·s/m²", "c_im", "contact damping per metre, acts only while penetrating", ge=0)
+    static_friction: float = param(0.35, "-", "μ_s", "static wall friction coefficient", ge=0)
+    kinetic_friction: float = param(0.25, "-", "μ_k", "kinetic wall friction coefficient", ge=0)
+    presliding_displacement: float = param(
+        2e-4,
+        "m",
+        "s_0",
+        "tangential elastic displacement of a stuck contact at full static friction under its own buoyed weight; "
+        "sets the stick spring k_t = μ_s w_b / s_0",
+        gt=0,
+    )
+
+    @model_validator(mode="after")
+    def _static_not_below_kinetic(self) -> Contact:
+        if self.static_friction < self.kinetic_friction:
+            raise ValueError(
+                f"static_friction {self.static_friction} must be >= kinetic_friction {self.kinetic_friction}"
+            )
+        return self
+
+
+class DriveMode(str, Enum):
+    SPEED = "speed"  # the drive's own PI speed loop tracks a speed command
+    TORQUE = "torque"  # the motor torque is commanded directly
+
+
+class TopDrive(_Model):
+    """Top drive: inertia, motor limit, its PI speed loop, and the hook."""
+
+    inertia: float = param(500.0, "kg·m²", "J_td", "rotating inertia of motor, gearbox and quill", gt=0)
+    max_torque: float = param(60e3, "N·m", "T_max", "motor torque limit (both directions)", gt=0)
+    speed_kp: float = param(3e4, "N·m·s/rad", "K_p", "proportional gain of the drive's speed loop", ge=0)
+    speed_ki: float = param(1.5e5, "N·m/rad", "K_i", "integral gain of the drive's speed loop", ge=0)
+    mode: DriveMode = param(DriveMode.SPEED, "-", "-", "speed: PI loop on speed_cmd; torque: motor torque = torque_cmd")
+    max_speed: float = param(30.0, "rad/s", "ω_max", "largest speed command accepted", gt=0)
+    initial_speed_cmd: float = param(0.0, "rad/s", "ω_cmd,0", "speed command at t = 0", ge=0)
+    initial_hook_load: float = param(
+        950e3, "N", "HL_0", "hook load at t = 0 (sets the initial WOB: W_v - HL_0 plus flow drag)", ge=0
+    )
+    hook_load_rate: float = param(50e3, "N/s", "dHL/dt", "rate limit of the hook load following its command", gt=0)
+
+
+class BitLaw(str, Enum):
+    RGD = "rgd"  # Richard-Germay-Detournay: cutting + wear flats, delayed depth of cut (the paper)
+    VELOCITY_WEAKENING = "velocity_weakening"  # Stribeck-type static/kinetic bit friction
+
+
+class Rgd(_Model):
+    """Richard-Germay-Detournay bit-rock law (paper eqs 12-16)."""
+
+    intrinsic_specific_energy: float = param(80e6, "Pa", "ε", "energy to cut a unit volume of rock", gt=0)
+    cutting_orientation: float = param(0.7, "-", "ζ", "ratio of vertical to horizontal cutting force", gt=0)
+    contact_strength: float = param(60e6, "Pa", "σ", "contact stress under the wear flats", ge=0)
+    wear_flat_length: float = param(6e-3, "m", "ℓ", "total wear-flat length per blade set", ge=0)
+    friction: float = param(0.6, "-", "μ", "bit-rock friction coefficient at the wear flats", ge=0)
+    geometry_number: float = param(1.0, "-", "γ", "bit geometry number (spatial orientation of the flats)", gt=0)
+    contact_ramp_depth: float = param(
+        2e-4,
+        "m",
+        "d_f",
+        "depth of cut over which the wear-flat force builds from 0 to aℓσ (regularises the on-bottom jump)",
+        gt=0,
+    )
+
+
+class VelocityWeakening(_Model):
+    """Velocity-weakening bit friction: T = ½γ a W μ(Ω), μ = μ_k + (μ_s - μ_k) exp(-|Ω|/Ω_s)."""
+
+    static_friction: float = param(0.8, "-", "μ_sb", "bit friction at rest", ge=0)
+    kinetic_friction: float = param(0.5, "-", "μ_kb", "bit friction at high speed", ge=0)
+    stribeck_speed: float = param(1.0, "rad/s", "Ω_s", "decay speed of the friction from static to kinetic", gt=0)
+    rock_stiffness: float = param(5e8, "N/m", "k_r", "axial stiffness of the rock face under the bit", gt=0)
+    drillability: float = param(
+        5e-8, "m/(N·rev)", "K_d", "depth of cut per revolution per newton of WOB (ROP = K_d W Ω/2π)", ge=0
+    )
+
+
+class Bit(_Model):
+    law: BitLaw = param(BitLaw.RGD, "-", "-", "bit-rock law: rgd (the paper) or velocity_weakening")
+    radius: float = param(0.10795, "m", "a", "bit radius", gt=0)
+    blades: int = param(5, "-", "n_b", "number of blades", ge=1)
+    mass: float = param(100.0, "kg", "m_b", "bit mass lumped at the last node", ge=0)
+    inertia: float = param(0.5, "kg·m²", "J_b", "bit polar inertia lumped at the last node", ge=0)
+    initial_standoff: float = param(
+        0.0,
+        "m",
+        "h_0",
+        "distance between bit and rock at t = 0; 0 starts on bottom with the static WOB, > 0 starts off bottom "
+        "with the hook carrying the string (initial_hook_load is then ignored)",
+        ge=0,
+    )
+    stick_stiffness: float = param(
+        2e5, "N·m/rad", "k_b", "torsional stiffness of the stuck bit (elasto-plastic stick spring)", gt=0
+    )
+    rgd: Rgd = Rgd()
+    velocity_weakening: VelocityWeakening = VelocityWeakening()
+
+
+class Damping(_Model):
+    """Rayleigh damping C = Θ₁ M + Θ₂ K (eq 28), on top of the fluid damping."""
+
+    mass_coefficient: float = param(0.01, "1/s", "Θ₁", "mass-proportional Rayleigh coefficient", ge=0)
+    stiffness_coefficient: float = param(2e-4, "s", "Θ₂", "stiffness-proportional Rayleigh coefficient", ge=0)
+
+
+class Integrator(str, Enum):
+    HHT = "hht"  # Hilber-Hughes-Taylor α: second order, damps spurious high modes
+    NEWMARK = "newmark"  # average acceleration (α = 0): second order, no numerical damping
+
+
+class Solver(_Model):
+    time_step: float = param(1e-3, "s", "Δt", "integration time step", gt=0, le=0.05)
+    integrator: Integrator = param(Integrator.HHT, "-", "-", "implicit scheme: hht or newmark")
+    hht_alpha: float = param(-0.05, "-", "α", "HHT parameter in [-1/3, 0]; 0 is Newmark average acceleration", ge=-1 / 3, le=0)
+    tolerance: float = param(1e-6, "-", "tol", "Newton convergence: residual norm relative to the force scale", gt=0)
+    max_iterations: int = param(30, "-", "-", "Newton iterations before the step is declared failed", ge=2)
+
+
+class Output(_Model):
+    rate: float = param(100.0, "Hz", "f_out", "output (recording/publishing) rate", gt=0)
+    stations: int = param(5, "-", "n_st", "lateral sensor stations, spread evenly along the string", ge=1)
+    stick_speed: float = param(0.1, "rad/s", "Ω_stick", "bit speed below which the bit counts as stuck", gt=0)
+
+
+class Config(_Model):
+    """A whole simulated rig."""
+
+    material: Material = Material()
+    well: Well = Well()
+    sections: tuple[PipeSection, ...] = param(
+        (
+            PipeSection(name="drill_pipe", length=2700.0, outer_diameter=0.127, inner_diameter=0.076),
+            PipeSection(name="heavy_weight", length=150.0, outer_diameter=0.127, inner_diameter=0.0762),
+            PipeSection(name="collars", length=150.0, outer_diameter=0.1651, inner_diameter=0.0714),
+        ),
+        "-",
+        "-",
+        "pipe sections from the top of the horizontal section to the bit",
+        min_length=1,
+    )
+    mesh: Mesh = Mesh()
+    mud: Mud = Mud()
+    contact: Contact = Contact()
+    top_drive: TopDrive = TopDrive()
+    bit: Bit = Bit()
+    damping: Damping = Damping()
+    solver: Solver = Solver()
+    output: Output = Output()
+
+    @model_validator(mode="after")
+    def _pipes_fit_the_hole(self) -> Config:
+        hole = self.well.hole_diameter
+        total = sum(s.length for s in self.sections)
+        for i, section in enumerate(self.sections):
+            if section.outer_diameter >= hole:
+                raise ValueError(
+                    f"sections[{i}].outer_diameter {section.outer_diameter} m does not fit the hole_diameter {hole} m"
+                )
+            for j, stab in enumerate(section.stabilisers):
+                if stab.diameter >= hole:
+                    raise ValueError(f"sections[{i}].stabilisers[{j}].diameter {stab.diameter} m does not fit the hole")
+                if stab.diameter < section.outer_diameter:
+                    raise ValueError(f"sections[{i}].stabilisers[{j}].diameter is smaller than the pipe")
+                if stab.distance_from_bit > total:
+                    raise ValueError(f"sections[{i}].stabilisers[{j}].distance_from_bit is beyond the string length")
+        if 2.0 * self.bit.radius > hole * 1.0001:
+            raise ValueError(f"bit.radius {self.bit.radius} m is larger than the hole radius")
+        return self
+
+    @property
+    def string_length(self) -> float:
+        return math.fsum(s.length for s in self.sections)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading, overriding, dumping
+
+
+def _format_location(loc: tuple[Any, ...]) -> str:
+    text = ""
+    for part in loc:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += ("." if text else "") + str(part)
+    return text
+
+
+def _one_line(err: ValidationError) -> str:
+    first = err.errors()[0]
+    where = _format_location(tuple(p for p in first["loc"] if p != "__root__"))
+    message = first["msg"]
+    if first["type"] == "extra_forbidden":
+        message = "unknown key"
+    message = message.removeprefix("Value error, ")
+    extra = f" (and {len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
+    return f"{where}: {message}{extra}" if where else f"{message}{extra}"
+
+
+def from_mapping(data: dict[str, Any] | None, source: str = "config") -> Config:
+    """Build a validated :class:`Config` from plain data; raises :class:`ConfigError`."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping of sections, got {type(data).__name__}")
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(f"{source}: {_one_line(err)}") from None
+
+
+def _parse_scalar(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """Apply ``section.key=value`` overrides (YAML-parsed values) to plain config data.
+
+    List items are addressed by index: ``sections.0.length=3000``.
+    """
+    result = yaml.safe_load(yaml.safe_dump(data))  # deep copy of plain data
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected key=value, e.g. top_drive.inertia=800")
+        key, value = item.split("=", 1)
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise ConfigError(f"--set {item!r}: empty key component")
+        node: Any = result
+        for depth, part in enumerate(parts[:-1]):
+            node = _descend(node, part, parts[: depth + 1], item)
+        last = parts[-1]
+        if isinstance(node, list):
+            node[_index(node, last, item)] = _parse_scalar(value)
+        else:
+            node[last] = _parse_scalar(value)
+    return result
+
+
+def _index(node: list[Any], part: str, item: str) -> int:
+    if not part.isdigit() or int(part) >= len(node):
+        raise ConfigError(f"--set {item!r}: {part!r} is not an index of a list of {len(node)}")
+    return int(part)
+
+
+def _descend(node: Any, part: str, path: list[str], item: str) -> Any:
+    if isinstance(node, list):
+        return node[_index(node, part, item)]
+    if not isinstance(node, dict):
+        raise ConfigError(f"--set {item!r}: {'.'.join(path[:-1])} is not a section")
+    if part not in node or node[part] is None:
+        node[part] = {}
+    return node[part]
+
+
+def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top`` over ``base``, recursing into mappings; lists and scalars of ``top`` replace."""
+    merged = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def default_data() -> dict[str, Any]:
+    """The built-in defaults as plain data (what `--set` edits when no file is given)."""
+    return Config().model_dump(mode="json")
+
+
+def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """Load a YAML config file (or the built-in defaults) and apply ``--set`` overrides."""
+    source = "config"
+    data: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        source = str(path)
+        if not path.is_file():
+            raise ConfigError(f"{path}: config file not found")
+        try:
+            loaded = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as err:
+            mark = getattr(err, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise ConfigError(f"{path}: not valid YAML{where}") from None
+        if loaded is not None and not isinstance(loaded, dict):
+            raise ConfigError(f"{path}: the top level must be a mapping of sections")
+        data = loaded or {}
+    if overrides:
+        data = apply_overrides(_merge(default_data(), data), overrides)
+        source += " with --set"
+    return from_mapping(data, source)
+
+
+def dump(config: Config) -> str:
+    """The fully resolved config as YAML (recorded with every run)."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def parameter_table(model: type[BaseModel] = Config, prefix: str = "") -> list[tuple[str, str, str, str, str]]:
+    """(key, symbol, unit, default, meaning) for every parameter: the documentation source."""
+    rows: list[tuple[str, str, str, str, str]] = []
+    for name, field in model.model_fields.items():
+        key = f"{prefix}{name}"
+        annotation = field.annotation
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            rows.extend(parameter_table(annotation, key + "."))
+            continue
+        extra = field.json_schema_extra or {}
+        if name == "sections":
+            rows.extend(parameter_table(PipeSection, "sections[]."))
+            rows.extend(parameter_table(Stabiliser, "sections[].stabilisers[]."))
+            continue
+        if name == "stabilisers":
+            continue
+        default = field.default
+        if isinstance(default, Enum):
+            default = default.value
+        shown = "required" if field.is_required() else repr(default)
+        rows.append((key, str(extra.get("symbol", "")), str(extra.get("unit", "")), shown, field.description or ""))
+    return rows

@@ -1,0 +1,250 @@
+"""The discretised drillstring: mesh, assembled band matrices and per-node contact data.
+
+:func:`build_model` turns a :class:`~drill_sim.config.Config` into a frozen
+:class:`DrillstringModel` of plain numpy arrays. Nothing here changes during a run; the time
+stepper reads these arrays and owns the state.
+
+Modelling choices made here, where the paper is silent or garbled (see MODEL-NOTES):
+
+* **Mesh.** Nodes at every section boundary and every stabiliser; between them, equal
+  elements no longer than ``mesh.max_element_length``.
+* **Boundary conditions.** Top (x = 0, heel of the horizontal section): the lateral motion is
+  held on the hole axis (v = w = 0) with free bending rotations, the top drive's inertia J_td
+  sits on θx, and the vertical part of the well is lumped as a mass m_v = ρ_s A_s L_v on u
+  and a buoyed weight W_v pushing the string. Bit (x = L): lateral motion held on the hole
+  axis ("bit held near the hole axis"), bit mass and polar inertia lumped on u and θx.
+* **Fluid (eqs 17-25).** Lateral added mass ρ_f A_i + C_m ρ_f A_o with the confinement
+  coefficient C_m = ((D_h/D_o)²+1)/((D_h/D_o)²-1) (Chen, Wambsganss & Jendrzejczyk 1976; the
+  paper's D_f applied to the displaced area, the usual form). Lateral damping per metre
+  ½C_f ρ_f D_o U_e + c_f (eq 23, second term); the rotational term of eq 23 with coefficient
+  2ρ_f Q (C_m - 1), which is what 2(D_f ρ_f A_e U_e - M_f U_i) is when A_e U_e = A_i U_i = Q.
+  The hydrostatic pressure terms of eq 24 reduce, for a string in a mud-filled hole, to
+  buoyancy plus the effective-tension convention (Lubinski; Sparks 1984): the axial force in
+  this model *is* the effective tension, so only the flow terms -ρ_f A_i U_i² - C_m ρ_f A_a U_e²
+  remain as a constant compressive geometric stiffness. The axial force of eq 25 is read as the
+  Fanning wall shear of the bore flow (toward the bit) and of the annular flow (toward the top):
+  ½ C_f ρ_f π (D_i U_i² - D_o U_e²) per metre. The frictional pressure-gradient term of eq 24
+  is neglected (below 10⁻⁴ of the bending stiffness for these flows).
+* **Gravity (eqs 3-4).** The buoyed weight per metre g(ρ_s A_s + ρ_f A_i - ρ_f A_o), as a
+  consistent load on v; the well is horizontal, so gravity has no axial part.
+* **Damping (eq 28).** C = Θ₁M + Θ₂K on the distributed string (lumped top-drive, vertical-string
+  and bit masses excluded, so a rigidly spinning string sees no Rayleigh drag from them), plus
+  the fluid damping above.
+* **Contact (eq 9).** Lumped at nodes with the tributary length, per-metre penalty stiffness,
+  clearance (D_h - D_c)/2 where D_c is the stabiliser diameter or the larger adjacent pipe OD.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drill_sim.config import Config
+from drill_sim.physics import elements
+from drill_sim.physics.sections import Section
+from drill_sim.stepping import banded
+
+DOF = elements.DOF_INDEX
+N_DOF = elements.DOFS_PER_NODE
+
+
+@dataclass(frozen=True)
+class DrillstringModel:
+    """Immutable arrays of the discretised string. Lengths in m, masses in kg, forces in N."""
+
+    config: Config
+    node_x: np.ndarray  # node positions from the top [m]
+    element_section: np.ndarray  # index into config.sections per element
+    sections: tuple[Section, ...]
+    element_length: np.ndarray  # [m]
+    element_axial_stiffness: np.ndarray  # EA [N]
+    element_flow_force: np.ndarray  # constant effective-tension change from the flow [N]
+    element_geometric: np.ndarray  # (n_el, 12, 12) geometric stiffness per newton of tension
+    element_gyroscopic: np.ndarray  # (n_el, 12, 12) G per rad/s of spin
+    mass: np.ndarray  # M in band storage
+    stiffness: np.ndarray  # K in band storage
+    damping: np.ndarray  # C in band storage
+    constant_force: np.ndarray  # gravity and flow drag [N, N·m]
+    node_tributary: np.ndarray  # [m]
+    node_clearance: np.ndarray  # radial clearance δ [m]
+    node_contact_radius: np.ndarray  # R_c [m]
+    node_buoyed_weight: np.ndarray  # w_b·tributary length [N]
+    node_wall_stiffness: np.ndarray  # k_im·L_i [N/m]
+    node_wall_damping: np.ndarray  # c_im·L_i [N·s/m]
+    node_stick_stiffness: np.ndarray  # k_t·L_i [N/m]
+    fixed: np.ndarray  # bool per DOF: Dirichlet (held at 0)
+    vertical_weight: float  # W_v [N]
+    station_nodes: np.ndarray  # node index of each lateral sensor station
+
+    @property
+    def n_nodes(self) -> int:
+        return self.node_x.size
+
+    @property
+    def n_dof(self) -> int:
+        return self.node_x.size * N_DOF
+
+    @property
+    def length(self) -> float:
+        return float(self.node_x[-1])
+
+    @property
+    def bit_node(self) -> int:
+        return self.node_x.size - 1
+
+    def dof(self, node: int, name: str) -> int:
+        return node * N_DOF + DOF[name]
+
+    def section_at_top(self) -> Section:
+        return self.sections[int(self.element_section[0])]
+
+
+def _node_positions(config: Config) -> tuple[np.ndarray, np.ndarray]:
+    total = config.string_length
+    breaks = [0.0]
+    for section in config.sections:
+        breaks.append(breaks[-1] + section.length)
+    for section in config.sections:
+        for stab in section.stabilisers:
+            breaks.append(total - stab.distance_from_bit)
+    breaks = np.unique(np.round(np.asarray(breaks), 9))
+    nodes = [0.0]
+    for start, stop in zip(breaks[:-1], breaks[1:]):
+        count = max(1, math.ceil((stop - start) / config.mesh.max_element_length - 1e-9))
+        nodes.extend(np.linspace(start, stop, count + 1)[1:])
+    x = np.asarray(nodes)
+    bounds = np.cumsum([s.length for s in config.sections])
+    mid = 0.5 * (x[:-1] + x[1:])
+    element_section = np.searchsorted(bounds, mid)
+    return x, np.minimum(element_section, len(config.sections) - 1)
+
+
+def _fluid(config: Config, section: Section) -> dict[str, float]:
+    mud = config.mud
+    hole = config.well.hole_diameter
+    annulus_area = math.pi / 4.0 * (hole**2 - section.outer_diameter**2)
+    ratio2 = (hole / section.outer_diameter) ** 2
+    confinement = (ratio2 + 1.0) / (ratio2 - 1.0)
+    u_in = mud.flow_rate / section.inner_area if section.inner_area > 0 else 0.0
+    u_out = mud.flow_rate / annulus_area
+    rho = mud.density
+    return {
+        "added_mass": rho * section.inner_area + confinement * rho * section.outer_area,
+        "lateral_damping": 0.5 * mud.skin_friction_coefficient * rho * section.outer_diameter * u_out
+        + mud.lateral_damping,
+        "rotational_damping": 2.0 * rho * mud.flow_rate * (confinement - 1.0),
+        "flow_force": -(rho * section.inner_area * u_in**2 + confinement * rho * annulus_area * u_out**2),
+        "axial_drag": 0.5
+        * mud.skin_friction_coefficient
+        * rho
+        * math.pi
+        * (section.inner_diameter * u_in**2 - section.outer_diameter * u_out**2),
+        "buoyed_weight": config.well.gravity
+        * (section.mass_per_length + rho * section.inner_area - rho * section.outer_area),
+    }
+
+
+def build_model(config: Config) -> DrillstringModel:
+    """Mesh the string and assemble everything the time stepper needs."""
+    sections = tuple(
+        Section(s.outer_diameter, s.inner_diameter, config.material.youngs_modulus, config.material.poisson_ratio,
+                config.material.density)
+        for s in config.sections
+    )
+    x, element_section = _node_positions(config)
+    n_nodes, n_el = x.size, x.size - 1
+    n_dof = n_nodes * N_DOF
+    lengths = np.diff(x)
+    fluids = [_fluid(config, s) for s in sections]
+
+    mass, stiffness, damping = banded.empty_band(n_dof), banded.empty_band(n_dof), banded.empty_band(n_dof)
+    force = np.zeros(n_dof)
+    geometric = np.zeros((n_el, 12, 12))
+    gyroscopic = np.zeros((n_el, 12, 12))
+    theta1, theta2 = config.damping.mass_coefficient, config.damping.stiffness_coefficient
+    for e in range(n_el):
+        section, fluid, length = sections[element_section[e]], fluids[element_section[e]], lengths[e]
+        k_e = elements.stiffness_matrix(length, section)
+        m_e = elements.mass_matrix(length, section, fluid["added_mass"])
+        phi = elements.shear_parameter(length, section)
+        c_e = theta1 * m_e + theta2 * k_e
+        c_lat = elements.planar_translational_mass(length, fluid["lateral_damping"], phi)
+        c_lat += elements.planar_rotary_inertia(length, fluid["rotational_damping"], phi)
+        c_e[np.ix_(elements.BEND_XY, elements.BEND_XY)] += c_lat
+        c_e[np.ix_(elements.BEND_XZ, elements.BEND_XZ)] += elements._FLIP @ c_lat @ elements._FLIP
+        first = e * N_DOF
+        banded.add_element(mass, first, m_e)
+        banded.add_element(stiffness, first, k_e)
+        banded.add_element(damping, first, c_e)
+        geometric[e] = elements.geometric_stiffness_unit(length)
+        gyroscopic[e] = elements.gyroscopic_matrix(length, section)
+        w = -fluid["buoyed_weight"]  # downward load per metre on v
+        force[first + DOF["v"]] += w * length / 2.0
+        force[first + DOF["theta_z"]] += w * length**2 / 12.0
+        force[first + N_DOF + DOF["v"]] += w * length / 2.0
+        force[first + N_DOF + DOF["theta_z"]] -= w * length**2 / 12.0
+        force[first + DOF["u"]] += fluid["axial_drag"] * length / 2.0
+        force[first + N_DOF + DOF["u"]] += fluid["axial_drag"] * length / 2.0
+
+    top_section = sections[element_section[0]]
+    vertical_mass = config.material.density * top_section.area * config.well.vertical_length
+    vertical_weight = fluids[element_section[0]]["buoyed_weight"] * config.well.vertical_length
+    banded.add_diagonal(mass, DOF["u"], vertical_mass)
+    banded.add_diagonal(mass, DOF["theta_x"], config.top_drive.inertia)
+    bit = (n_nodes - 1) * N_DOF
+    banded.add_diagonal(mass, bit + DOF["u"], config.bit.mass)
+    banded.add_diagonal(mass, bit + DOF["theta_x"], config.bit.inertia)
+
+    tributary = np.zeros(n_nodes)
+    tributary[:-1] += lengths / 2.0
+    tributary[1:] += lengths / 2.0
+    od = np.array([sections[i].outer_diameter for i in element_section])
+    contact_diameter = np.maximum(np.r_[od[0], od], np.r_[od, od[-1]])
+    total = config.string_length
+    for section in config.sections:
+        for stab in section.stabilisers:
+            node = int(np.argmin(np.abs(x - (total - stab.distance_from_bit))))
+            contact_diameter[node] = max(contact_diameter[node], stab.diameter)
+    weight_per_length = np.array([fluids[i]["buoyed_weight"] for i in element_section])
+    node_weight = np.zeros(n_nodes)
+    node_weight[:-1] += weight_per_length * lengths / 2.0
+    node_weight[1:] += weight_per_length * lengths / 2.0
+    contact = config.contact
+    stick_per_length = contact.static_friction * np.maximum(node_weight / tributary, 1e-9) / contact.presliding_displacement
+
+    fixed = np.zeros(n_dof, dtype=bool)
+    for node in (0, n_nodes - 1):
+        fixed[node * N_DOF + DOF["v"]] = True
+        fixed[node * N_DOF + DOF["w"]] = True
+
+    stations = config.output.stations
+    targets = (np.arange(stations) + 0.5) / stations * x[-1]
+    station_nodes = np.array([int(np.argmin(np.abs(x - t))) for t in targets])
+
+    return DrillstringModel(
+        config=config,
+        node_x=x,
+        element_section=element_section,
+        sections=sections,
+        element_length=lengths,
+        element_axial_stiffness=np.array([sections[i].axial_stiffness for i in element_section]),
+        element_flow_force=np.array([fluids[i]["flow_force"] for i in element_section]),
+        element_geometric=geometric,
+        element_gyroscopic=gyroscopic,
+        mass=mass,
+        stiffness=stiffness,
+        damping=damping,
+        constant_force=force,
+        node_tributary=tributary,
+        node_clearance=0.5 * (config.well.hole_diameter - contact_diameter),
+        node_contact_radius=0.5 * contact_diameter,
+        node_buoyed_weight=node_weight,
+        node_wall_stiffness=contact.wall_stiffness * tributary,
+        node_wall_damping=contact.wall_damping * tributary,
+        node_stick_stiffness=stick_per_length * tributary,
+        fixed=fixed,
+        vertical_weight=vertical_weight,
+        station_nodes=station_nodes,
+    )

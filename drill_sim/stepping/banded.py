@@ -1,0 +1,68 @@
+"""The band-storage convention, stated once.
+
+Global matrices are symmetric with half-bandwidth ``BANDWIDTH`` (two 6-DOF nodes per element,
+node-major DOF numbering, so an element touches 12 consecutive DOFs). They are stored in
+LAPACK's *lower* symmetric band form, the form of ``scipy.linalg.cholesky_banded(lower=True)``
+and ``pbtrf``/``pbtrs``:
+
+    ab[i - j, j] = A[i, j]   for j <= i <= min(n - 1, j + BANDWIDTH)
+
+so ``ab`` has shape ``(BANDWIDTH + 1, n)`` and row 0 is the diagonal. Everything that builds,
+factorises or multiplies a band matrix goes through this module or the numba kernels that
+follow the same layout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+BANDWIDTH = 11
+
+
+def empty_band(n_dof: int) -> np.ndarray:
+    return np.zeros((BANDWIDTH + 1, n_dof))
+
+
+def add_element(ab: np.ndarray, first_dof: int, block: np.ndarray) -> None:
+    """Add a symmetric 12x12 element block whose DOFs start at ``first_dof``."""
+    size = block.shape[0]
+    for j in range(size):
+        for i in range(j, size):
+            ab[i - j, first_dof + j] += block[i, j]
+
+
+def add_diagonal(ab: np.ndarray, dof: int, value: float) -> None:
+    ab[0, dof] += value
+
+
+def to_dense(ab: np.ndarray) -> np.ndarray:
+    """The full symmetric matrix (for tests and modal analysis of small models)."""
+    bands, n = ab.shape
+    dense = np.zeros((n, n))
+    for k in range(bands):
+        idx = np.arange(n - k)
+        dense[idx + k, idx] = ab[k, : n - k]
+        dense[idx, idx + k] = ab[k, : n - k]
+    return dense
+
+
+def to_sparse(ab: np.ndarray):
+    """The symmetric matrix as scipy CSC (for eigen-solvers)."""
+    import scipy.sparse
+
+    bands, n = ab.shape
+    offsets, diagonals = [], []
+    for k in range(bands):
+        diagonals.append(ab[k, : n - k])
+        offsets.append(-k)
+        if k:
+            diagonals.append(ab[k, : n - k])
+            offsets.append(k)
+    return scipy.sparse.diags(diagonals, offsets, shape=(n, n), format="csc")
+
+
+def reference_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """LAPACK pbtrf + pbtrs through scipy: the slow, clear twin of the numba band solver."""
+    factor = scipy.linalg.cholesky_banded(ab, lower=True)
+    return scipy.linalg.cho_solve_banded((factor, True), rhs)

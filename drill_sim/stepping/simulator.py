@@ -1,0 +1,357 @@
+"""`Simulator`: the drillstring model as a plain library object.
+
+A worker process, the ROS node, the CLI and the tests all drive the rig through this class:
+set commands, advance time, read :class:`~drill_sim.stepping.outputs.Outputs`. It imports no
+ROS and holds no global state, so two simulators in one process are independent, and the same
+inputs give bit-identical outputs (the kernels run single-threaded, in a fixed order).
+
+Time integration: HHT-α (Hilber, Hughes & Taylor 1977) with modified Newton iterations on a
+band Cholesky factor of the effective matrix c₀M + (1+α)(K + c₁C) + diag(tangent). The factor
+is computed at the start and again only when the iteration stalls, which happens when the
+contact or stick set has changed enough; each step therefore costs O(n) (a few band solves
+and force evaluations), and a refactorisation O(n b²).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from drill_sim.config import BitLaw, Config, DriveMode, Integrator
+from drill_sim.errors import CommandError, SolverError
+from drill_sim.physics import _kernels as kern
+from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
+from drill_sim.physics.statics import Equilibrium, _pin, solve_static
+from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
+
+HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
+FAST_ITERATIONS = 8  # modified-Newton iterations before the effective matrix is refactorised
+
+
+@dataclass
+class SimState:
+    """Everything that evolves. ``copy()`` gives an independent snapshot (for reset and tests)."""
+
+    time: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    g: np.ndarray  # net non-inertial force at the committed state (HHT needs it)
+    wall_force: np.ndarray  # (n_nodes, 2) committed friction force (circumferential, axial)
+    wall_stuck: np.ndarray  # (n_nodes,) int8
+    normal: np.ndarray  # (n_nodes,) wall normal force
+    bit: np.ndarray  # B_* vector
+    drive: np.ndarray  # D_* vector
+    hist_phi: np.ndarray
+    hist_u: np.ndarray
+    hist_meta: np.ndarray
+    axial_force: np.ndarray  # effective tension per element
+    commands: np.ndarray  # C_* vector in force (hook load after the rate limit)
+    hook_load_cmd: float
+    steps: int = 0
+    refactorisations: int = 0
+
+    def copy(self) -> SimState:
+        return replace(self, **{k: np.copy(v) for k, v in self.__dict__.items() if isinstance(v, np.ndarray)})
+
+
+@dataclass
+class _Trial:
+    """Scratch arrays of one step attempt."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    g: np.ndarray
+    wall_force: np.ndarray
+    wall_stuck: np.ndarray
+    normal: np.ndarray
+    bit: np.ndarray
+    drive: np.ndarray
+    axial_force: np.ndarray
+    residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def pack_parameters(config: Config, model: DrillstringModel) -> np.ndarray:
+    """The float64 parameter vector the kernels read (indices ``kern.P_*``)."""
+    p = np.zeros(kern.P_COUNT)
+    c, bit, rgd, vw, td = config.contact, config.bit, config.bit.rgd, config.bit.velocity_weakening, config.top_drive
+    p[kern.P_MU_S], p[kern.P_MU_K] = c.static_friction, c.kinetic_friction
+    p[kern.P_KP], p[kern.P_KI], p[kern.P_TMAX] = td.speed_kp, td.speed_ki, td.max_torque
+    p[kern.P_BLADES], p[kern.P_RADIUS] = bit.blades, bit.radius
+    p[kern.P_EPS], p[kern.P_ZETA], p[kern.P_SIGMA] = rgd.intrinsic_specific_energy, rgd.cutting_orientation, rgd.contact_strength
+    p[kern.P_ELL], p[kern.P_MUB], p[kern.P_GAMMA] = rgd.wear_flat_length, rgd.friction, rgd.geometry_number
+    p[kern.P_DF], p[kern.P_KB] = rgd.contact_ramp_depth, bit.stick_stiffness
+    p[kern.P_VW_MUS], p[kern.P_VW_MUK], p[kern.P_VW_OMS] = vw.static_friction, vw.kinetic_friction, vw.stribeck_speed
+    p[kern.P_VW_KR], p[kern.P_VW_KD] = vw.rock_stiffness, vw.drillability
+    if bit.law is BitLaw.VELOCITY_WEAKENING:
+        p[kern.P_BIT_LAW] = kern.BIT_VW
+        p[kern.P_GAMMA] = rgd.geometry_number
+    p[kern.P_WV] = model.vertical_weight
+    return p
+
+
+def rgd_depth_for_weight(config: Config, weight: float) -> float:
+    """Depth of cut per revolution d at which the RGD law carries ``weight`` (inverse of W(d))."""
+    rgd, a = config.bit.rgd, config.bit.radius
+    if weight <= 0.0:
+        return 0.0
+    cut = rgd.cutting_orientation * rgd.intrinsic_specific_energy * a
+    flat = a * rgd.wear_flat_length * rgd.contact_strength
+    d = (weight - flat) / cut
+    if d >= rgd.contact_ramp_depth:
+        return d
+    return weight / (cut + flat / rgd.contact_ramp_depth)
+
+
+class Simulator:
+    """The simulated rig. Construct from a :class:`Config`; starts at static equilibrium."""
+
+    def __init__(self, config: Config) -> None:
+        self.config = config
+        self.model = build_model(config)
+        self.params = pack_parameters(config, self.model)
+        solver = config.solver
+        self.dt = solver.time_step
+        self.alpha = solver.hht_alpha if solver.integrator is Integrator.HHT else 0.0
+        self.beta = (1.0 - self.alpha) ** 2 / 4.0
+        self.gamma = 0.5 - self.alpha
+        self._c0 = 1.0 / (self.beta * self.dt**2)
+        self._c1 = self.gamma / (self.beta * self.dt)
+        self._base_matrix = self._effective_matrix_without_tangent()
+        self.equilibrium = self._equilibrium()
+        self._initial = self._initial_state(self.equilibrium)
+        self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
+                               float(self.model.node_buoyed_weight.max()), 1e-6)
+        self.state = self._initial.copy()
+        self._trial = self._new_trial()
+        self._factor = self._factorise(self.state.q)
+        self._initial_factor = self._factor.copy()
+        bit = self.model.bit_node * N_DOF
+        self._bit_u, self._bit_theta = bit + DOF["u"], bit + DOF["theta_x"]
+        self._surface_step = 2.0 * math.pi / config.bit.blades / 512.0
+
+    # ------------------------------------------------------------------ set-up
+
+    def _equilibrium(self) -> Equilibrium:
+        on_bottom = self.config.bit.initial_standoff == 0.0
+        return solve_static(self.model, self.params, self.config.top_drive.initial_hook_load, on_bottom)
+
+    def _initial_state(self, eq: Equilibrium) -> SimState:
+        model, config = self.model, self.config
+        n, nn = model.n_dof, model.n_nodes
+        bit = np.zeros(kern.B_COUNT)
+        bit[kern.B_STUCK] = 1.0
+        bit[kern.B_REGIME] = BitRegime.STICK if eq.wob > 0 else BitRegime.OFF_BOTTOM
+        bit[kern.B_WOB] = eq.wob
+        u_bit = eq.q[model.dof(model.bit_node, "u")]
+        standoff = config.bit.initial_standoff
+        hist_phi = np.zeros(HISTORY_SIZE)
+        hist_u = np.zeros(HISTORY_SIZE)
+        if config.bit.law is BitLaw.RGD:
+            depth = rgd_depth_for_weight(config, eq.wob) if standoff == 0.0 else 0.0
+            bit[kern.B_PRE_SLOPE] = depth / (2.0 * math.pi)
+            bit[kern.B_DOC] = depth
+            hist_u[0] = u_bit + standoff - depth / config.bit.blades + bit[kern.B_PRE_SLOPE] * 2 * math.pi / config.bit.blades
+        else:
+            bit[kern.B_ROCK] = u_bit + standoff - eq.wob / config.bit.velocity_weakening.rock_stiffness
+            bit[kern.B_DOC] = config.bit.velocity_weakening.drillability * eq.wob
+        commands = np.zeros(kern.C_COUNT)
+        commands[kern.C_SPEED] = config.top_drive.initial_speed_cmd
+        commands[kern.C_HOOK] = eq.hook_load
+        commands[kern.C_MODE] = 0.0 if config.top_drive.mode is DriveMode.SPEED else 1.0
+        state = SimState(
+            time=0.0, q=eq.q.copy(), v=np.zeros(n), a=np.zeros(n), g=np.zeros(n), wall_force=np.zeros((nn, 2)),
+            wall_stuck=np.ones(nn, dtype=np.int8), normal=eq.normal_force.copy(), bit=bit, drive=np.zeros(kern.D_COUNT),
+            hist_phi=hist_phi, hist_u=hist_u, hist_meta=np.array([0, 1], dtype=np.int64),
+            axial_force=eq.axial_force.copy(), commands=commands, hook_load_cmd=eq.hook_load,
+        )
+        # g at rest, with the equilibrium's contact and bit state: the HHT history term
+        trial = self._new_trial()
+        self._net_force(state, state.q, state.v, trial)
+        state.g[:] = trial.g
+        state.bit[:] = trial.bit
+        state.bit[kern.B_STUCK] = 1.0
+        state.normal[:] = trial.normal
+        state.a[:] = self._rest_acceleration(state)
+        return state
+
+    def _rest_acceleration(self, state: SimState) -> np.ndarray:
+        """a₀ = -M⁻¹ g₀ (≈ 0 at equilibrium; what remains is the statics' round-off)."""
+        from drill_sim.stepping.banded import reference_solve
+
+        mass = self.model.mass.copy()
+        _pin(mass, self.model.fixed)
+        a = reference_solve(mass, -np.where(self.model.fixed, 0.0, state.g))
+        return np.where(self.model.fixed, 0.0, a)
+
+    def _new_trial(self) -> _Trial:
+        n, nn = self.model.n_dof, self.model.n_nodes
+        return _Trial(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((nn, 2)),
+                      np.zeros(nn, dtype=np.int8), np.zeros(nn), np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT),
+                      np.zeros(self.model.element_length.size), np.zeros(n))
+
+    def _effective_matrix_without_tangent(self) -> np.ndarray:
+        m = self.model
+        return self._c0 * m.mass + (1.0 + self.alpha) * (m.stiffness + self._c1 * m.damping)
+
+    def _factorise(self, q: np.ndarray) -> np.ndarray:
+        m = self.model
+        diag = np.zeros(m.n_dof)
+        kern.tangent_diagonal(q, self.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
+                              m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params,
+                              self.state.commands, self._c1, self.alpha, diag)
+        matrix = self._base_matrix.copy()
+        matrix[0] += diag
+        _pin(matrix, m.fixed)
+        if not kern.band_cholesky(matrix):
+            raise SolverError(self.state.time, 0, float("nan"))
+        return matrix
+
+    def _net_force(self, state: SimState, q: np.ndarray, v: np.ndarray, out: _Trial) -> None:
+        m = self.model
+        kern.net_force(q, v, state.q, self.dt, m.mass, m.stiffness, m.damping, m.constant_force, m.fixed,
+                       m.element_length, m.element_axial_stiffness, m.element_flow_force, m.element_geometric,
+                       m.element_gyroscopic, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
+                       m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params, state.commands,
+                       state.wall_force, state.wall_stuck, state.bit, state.drive, state.hist_phi, state.hist_u,
+                       state.hist_meta, out.g, out.wall_force, out.wall_stuck, out.normal, out.bit, out.drive,
+                       out.axial_force)
+
+    # ------------------------------------------------------------------ commands
+
+    def set_speed_command(self, omega: float) -> None:
+        """Top-drive speed setpoint ω_cmd [rad/s] for the drive's speed loop (switches to speed mode)."""
+        value = _checked("top_drive/speed_cmd", omega, 0.0, self.config.top_drive.max_speed)
+        self.state.commands[kern.C_SPEED] = value
+        self.state.commands[kern.C_MODE] = 0.0
+
+    def set_torque_command(self, torque: float) -> None:
+        """Motor torque [N·m] applied directly (switches to torque mode)."""
+        limit = self.config.top_drive.max_torque
+        value = _checked("top_drive/torque_cmd", torque, -limit, limit)
+        self.state.commands[kern.C_TORQUE] = value
+        self.state.commands[kern.C_MODE] = 1.0
+
+    def set_hook_load_command(self, hook_load: float) -> None:
+        """Hook load setpoint [N]; the applied hook load follows it at ``top_drive.hook_load_rate``."""
+        self.state.hook_load_cmd = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
+
+    @property
+    def time(self) -> float:
+        return self.state.time
+
+    def reset(self) -> None:
+        """Back to the initial static equilibrium and initial commands."""
+        self.state = self._initial.copy()
+        self._factor = self._initial_factor.copy()
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self) -> None:
+        """Advance one time step. On failure the state is left at the last good step."""
+        s, t, m = self.state, self._trial, self.model
+        rate = self.config.top_drive.hook_load_rate * self.dt
+        hook = s.commands[kern.C_HOOK]
+        s.commands[kern.C_HOOK] = hook + min(max(s.hook_load_cmd - hook, -rate), rate)
+        iterations, residual = self._attempt(FAST_ITERATIONS)
+        if iterations > FAST_ITERATIONS:
+            self._factor = self._factorise(t.q)
+            s.refactorisations += 1
+            iterations, residual = self._attempt(self.config.solver.max_iterations)
+            if iterations > self.config.solver.max_iterations:
+                s.commands[kern.C_HOOK] = hook
+                raise SolverError(s.time + self.dt, iterations - 1, residual)
+        self._commit()
+
+    def _attempt(self, max_iter: int) -> tuple[int, float]:
+        s, t, m = self.state, self._trial, self.model
+        return kern.hht_step(
+            self.dt, self.alpha, self.beta, self.gamma, self.config.solver.tolerance, max_iter, self._factor, s.q, s.v,
+            s.a, s.g, m.mass, m.stiffness, m.damping, m.constant_force, m.fixed, m.element_length,
+            m.element_axial_stiffness, m.element_flow_force, m.element_geometric, m.element_gyroscopic,
+            m.node_clearance, m.node_contact_radius, m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness,
+            m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.bit, s.drive, s.hist_phi,
+            s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.bit, t.drive,
+            t.axial_force, t.residual, self.force_scale)
+
+    def _commit(self) -> None:
+        s, t = self.state, self._trial
+        previous_angle = s.q[self._bit_theta]
+        s.q, t.q = t.q, s.q
+        s.v, t.v = t.v, s.v
+        s.a, t.a = t.a, s.a
+        s.g, t.g = t.g, s.g
+        s.wall_force, t.wall_force = t.wall_force, s.wall_force
+        s.wall_stuck, t.wall_stuck = t.wall_stuck, s.wall_stuck
+        s.normal, t.normal = t.normal, s.normal
+        s.axial_force, t.axial_force = t.axial_force, s.axial_force
+        s.drive[:] = t.drive
+        pre_slope, rock = s.bit[kern.B_PRE_SLOPE], s.bit[kern.B_ROCK]
+        s.bit[:] = t.bit
+        s.bit[kern.B_PRE_SLOPE] = pre_slope
+        angle, position = s.q[self._bit_theta], s.q[self._bit_u]
+        if self.params[kern.P_BIT_LAW] == kern.BIT_RGD:
+            behind = angle - 2.0 * math.pi / self.config.bit.blades
+            carved = max(position, kern.surface_at(behind, s.hist_phi, s.hist_u, s.hist_meta, pre_slope))
+            kern.surface_push(angle, carved, s.hist_phi, s.hist_u, s.hist_meta, self._surface_step)
+            s.bit[kern.B_ROCK] = rock
+        else:
+            turned = max(angle - previous_angle, 0.0)
+            s.bit[kern.B_ROCK] = rock + self.params[kern.P_VW_KD] * s.bit[kern.B_WOB] * turned / (2.0 * math.pi)
+        s.time = (s.steps + 1) * self.dt
+        s.steps += 1
+
+    def advance(self, duration: float) -> None:
+        """Step until ``duration`` more simulated seconds have passed (whole steps)."""
+        target = self.state.steps + int(round(duration / self.dt))
+        while self.state.steps < target:
+            self.step()
+
+    # ------------------------------------------------------------------ outputs
+
+    def outputs(self) -> Outputs:
+        s, m, cfg = self.state, self.model, self.config
+        bit_speed = float(s.v[self._bit_theta])
+        top = m.sections[int(m.element_section[0])]
+        surface_torque = top.torsional_stiffness * (s.q[DOF["theta_x"]] - s.q[N_DOF + DOF["theta_x"]]) / m.element_length[0]
+        nodes = m.station_nodes
+        y = s.q[nodes * N_DOF + DOF["v"]]
+        z = s.q[nodes * N_DOF + DOF["w"]]
+        lateral = LateralStations(
+            axial_position=m.node_x[nodes].copy(), y=y.copy(), z=z.copy(), radial=np.hypot(y, z),
+            contact_force=s.normal[nodes].copy(),
+        )
+        u_bit = float(s.q[self._bit_u])
+        return Outputs(
+            time=s.time,
+            bit_speed=bit_speed,
+            bit_rpm=bit_speed * 60.0 / (2.0 * math.pi),
+            wob=float(s.bit[kern.B_WOB]),
+            tob=float(s.bit[kern.B_TOB]),
+            surface_torque=float(surface_torque),
+            top_drive_speed=float(s.v[DOF["theta_x"]]),
+            top_drive_speed_cmd=float(s.commands[kern.C_SPEED]),
+            motor_torque=float(s.drive[kern.D_MOTOR]),
+            hook_load=float(s.commands[kern.C_HOOK]),
+            depth_of_cut=float(s.bit[kern.B_DOC]),
+            rop=float(s.v[self._bit_u]),
+            bit_depth=cfg.well.vertical_length + m.length + u_bit - float(self._initial.q[self._bit_u]),
+            regime=BitRegime(int(s.bit[kern.B_REGIME])),
+            stuck=abs(bit_speed) < cfg.output.stick_speed,
+            lateral=lateral,
+        )
+
+
+def _checked(name: str, value: float, low: float, high: float) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise CommandError(f"{name}: {value!r} is not a number") from None
+    if not math.isfinite(number):
+        raise CommandError(f"{name}: {number} is not finite")
+    if number < low or number > high:
+        raise CommandError(f"{name}: {number:g} is outside [{low:g}, {high:g}]")
+    return number

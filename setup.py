@@ -1,0 +1,83 @@
+"""Packaging for drill_sim: works with plain pip and with colcon (ament_python).
+
+The ROS interface definitions live once, in ``msg_defs/msg`` (the ``drill_sim_msgs``
+interface package that colcon builds), and the stock configs in ``config/``. Two copies
+are installed from there so every way of installing can find them:
+
+* ``data_files`` put them under ``<prefix>/share/drill_sim/`` (the ament layout);
+* ``build_py`` below copies them into the package as ``drill_sim/_share/{msg,config}``
+  so a wheel carries them as package data (found with ``importlib.resources``).
+
+An editable install (``pip install -e .``) copies nothing: the code runs from the source
+checkout and ``drill_sim.io.resources`` finds ``msg_defs/msg`` beside the package.
+"""
+
+from __future__ import annotations
+
+import shutil
+from glob import glob
+from pathlib import Path
+
+from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
+
+PACKAGE = "drill_sim"
+HERE = Path(__file__).resolve().parent
+SHARED = {"msg": "msg_defs/msg/*.msg", "config": "config/*.yaml"}
+
+
+class BuildPyWithShare(build_py):
+    """Copy the .msg files and configs into the built package (wheel / colcon install)."""
+
+    def run(self) -> None:
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return  # editable: read from the checkout instead
+        for sub, pattern in SHARED.items():
+            dest = Path(self.build_lib) / PACKAGE / "_share" / sub
+            dest.mkdir(parents=True, exist_ok=True)
+            for src in sorted(HERE.glob(pattern)):
+                shutil.copy2(src, dest / src.name)
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Real-time finite-element drillstring simulator (MCAP recording, ROS 2 node)",
+    python_requires=">=3.11",
+    packages=find_packages(exclude=["test", "test.*"]),
+    cmdclass={"build_py": BuildPyWithShare},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/msg_defs/msg", sorted(glob("msg_defs/msg/*.msg"))),
+    ],
+    install_requires=[
+        "numpy",
+        "scipy",
+        "numba",
+        "pyyaml",
+        "pydantic>=2",
+        "mcap",
+        "rosbags",
+        "tqdm",
+        "ros-rclpy[fastrtps]",
+        "ros-std-msgs",
+        "ros-geometry-msgs",
+        "ros-diagnostic-msgs",
+        "ros-rosgraph-msgs",
+        "ros-builtin-interfaces",
+    ],
+    extras_require={"test": ["pytest"]},
+    zip_safe=False,
+    maintainer="drill_sim developers",
+    maintainer_email="dev@example.com",
+    license="MIT",
+    entry_points={
+        "console_scripts": [
+            "drill-sim = drill_sim.cli.main:main",
+            "sim_node = drill_sim.ros.sim_node:main",
+        ],
+    },
+)
