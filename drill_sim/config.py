@@ -216,7 +216,9 @@ class Solver(_Model):
     time_step: float = param(1e-3, "s", "Δt", "integration time step", gt=0, le=0.05)
     integrator: Integrator = param(Integrator.HHT, "-", "-", "implicit scheme: hht or newmark")
     hht_alpha: float = param(-0.05, "-", "α", "HHT parameter in [-1/3, 0]; 0 is Newmark average acceleration", ge=-1 / 3, le=0)
-    tolerance: float = param(1e-6, "-", "tol", "Newton convergence: residual norm relative to the force scale", gt=0)
+    tolerance: float = param(
+        1e-5, "-", "tol", "Newton convergence: largest residual relative to the force scale (the larger of WOB and nodal weight)", gt=0
+    )
     max_iterations: int = param(30, "-", "-", "Newton iterations before the step is declared failed", ge=2)
 
 

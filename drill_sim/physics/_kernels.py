@@ -79,57 +79,123 @@ HIST_COUNT = 1
 
 
 # ===========================================================================================
-# Band algebra (lower symmetric band, ab[i - j, j] = A[i, j])
+# Band algebra. The kernels use two layouts derived from the LAPACK lower band ab[i-j, j]
+# (see drill_sim.stepping.banded): the *column* layout col[j, k] = A[j+k, j] for products, and
+# the *row* layout of a Cholesky factor row[i, m] = L[i, i-bw+m] (m = bw is the diagonal) for
+# solves, whose diagonal slot holds 1/L_ii (divisions are the slowest part of a thin-band
+# solve). Both keep the inner loops on contiguous memory.
 
 
 @numba.njit(**NB)
-def band_cholesky(ab):
-    """In-place Cholesky factor L (A = L Lᵀ) of a lower band matrix; returns False if not SPD."""
+def band_rows_from_lapack(factor, out):
+    """LAPACK lower band factor (pbtrf) → row layout used by :func:`band_cholesky_solve`."""
+    bands, n = factor.shape
+    bw = bands - 1
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            out[i, m] = factor[bw - m, j] if j >= 0 else 0.0
+        out[i, bw] = 1.0 / out[i, bw]
+
+
+@numba.njit(**NB)
+def band_cholesky(ab, out):
+    """Cholesky factor L (A = L Lᵀ) of a LAPACK lower band matrix into the row layout.
+
+    Returns False if A is not positive definite.
+    """
     bands, n = ab.shape
     bw = bands - 1
-    for j in range(n):
-        d = ab[0, j]
-        for k in range(max(0, j - bw), j):
-            d -= ab[j - k, k] * ab[j - k, k]
-        if d <= 0.0:
-            return False
-        d = math.sqrt(d)
-        ab[0, j] = d
-        for i in range(j + 1, min(n, j + bw + 1)):
-            s = ab[i - j, j]
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            out[i, m] = ab[bw - m, j] if j >= 0 else 0.0
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            if j < 0:
+                continue
+            # L[i, j] = (A[i, j] - Σ_k L[i, k] L[j, k]) / L[j, j], k from max(i, j) - bw to j - 1
+            s = out[i, m]
             for k in range(max(0, i - bw), j):
-                s -= ab[i - k, k] * ab[j - k, k]
-            ab[i - j, j] = s / d
+                s -= out[i, k - i + bw] * out[j, k - j + bw]
+            if m == bw:
+                if s <= 0.0:
+                    return False
+                out[i, m] = math.sqrt(s)
+            else:
+                out[i, m] = s / out[j, bw]
+    for i in range(n):
+        out[i, bw] = 1.0 / out[i, bw]
     return True
 
 
 @numba.njit(**NB)
-def band_cholesky_solve(factor, b):
-    """Solve L Lᵀ x = b in place with the factor from :func:`band_cholesky` (pbtrs)."""
-    bands, n = factor.shape
+def band_cholesky_solve(rows, b):
+    """Solve L Lᵀ x = b in place, L in row layout (the work of LAPACK pbtrs)."""
+    n, bands = rows.shape
     bw = bands - 1
     for i in range(n):
         s = b[i]
-        for k in range(max(0, i - bw), i):
-            s -= factor[i - k, k] * b[k]
-        b[i] = s / factor[0, i]
+        lo = max(0, bw - i)
+        for m in range(lo, bw):
+            s -= rows[i, m] * b[i - bw + m]
+        b[i] = s * rows[i, bw]
     for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(i + 1, min(n, i + bw + 1)):
-            s -= factor[k - i, i] * b[k]
-        b[i] = s / factor[0, i]
+        x = b[i] * rows[i, bw]
+        b[i] = x
+        lo = max(0, bw - i)
+        for m in range(lo, bw):
+            b[i - bw + m] -= rows[i, m] * x
 
 
 @numba.njit(**NB)
-def band_matvec_add(ab, x, scale, out):
-    """out += scale · A x for a symmetric lower band A."""
+def band_columns(ab):
+    """LAPACK lower band → column layout col[j, k] = A[j+k, j]."""
     bands, n = ab.shape
+    out = np.zeros((n, bands))
     for j in range(n):
-        out[j] += scale * ab[0, j] * x[j]
-        for k in range(1, min(bands, n - j)):
-            a = scale * ab[k, j]
-            out[j + k] += a * x[j]
-            out[j] += a * x[j + k]
+        for k in range(bands):
+            out[j, k] = ab[k, j]
+    return out
+
+
+@numba.njit(**NB)
+def band_matvec_add(col, x, scale, out):
+    """out += scale · A x for a symmetric band A in column layout."""
+    n, bands = col.shape
+    for j in range(n):
+        acc = col[j, 0] * x[j]
+        xj = x[j]
+        top = min(bands, n - j)
+        for k in range(1, top):
+            a = col[j, k]
+            acc += a * x[j + k]
+            out[j + k] += scale * a * xj
+        out[j] += scale * acc
+
+
+@numba.njit(**NB)
+def permuted_matvec_add(col, position, x, scale, out, work_in, work_out):
+    """out += scale · A x with A in column layout of the decoupled order (banded.decoupled_order)."""
+    n = x.size
+    for i in range(n):
+        work_in[position[i]] = x[i]
+        work_out[i] = 0.0
+    band_matvec_add(col, work_in, 1.0, work_out)
+    for i in range(n):
+        out[i] += scale * work_out[position[i]]
+
+
+@numba.njit(**NB)
+def permuted_cholesky_solve(rows, position, b, work):
+    """Solve S x = b in place (node-major b) with S's factor in the decoupled order."""
+    n = b.size
+    for i in range(n):
+        work[position[i]] = b[i]
+    band_cholesky_solve(rows, work)
+    for i in range(n):
+        b[i] = work[position[i]]
 
 
 # ===========================================================================================
@@ -186,38 +252,70 @@ def surface_push(phi, u, hist_phi, hist_u, meta, min_step):
 # Nonlinear forces. Each adds its contribution to ``g`` = internal - external force.
 
 
+_XY = (1, 5, 7, 11)  # element DOFs of the x-y bending plane (v1, θz1, v2, θz2)
+_XZ = (2, 4, 8, 10)  # element DOFs of the x-z bending plane (w1, θy1, w2, θy2)
+
+
 @numba.njit(**NB)
-def element_forces(q, v, length, axial_stiffness, flow_force, geometric, gyroscopic, g, axial_force):
+def _geometric_product(l, a0, a1, a2, a3, out):
+    """out = K̂_g (a0..a3) for one bending plane, K̂_g = ∫N'ᵀN' dx (see elements.planar_geometric_stiffness)."""
+    c = 1.0 / (30.0 * l)
+    out[0] = c * (36.0 * a0 + 3.0 * l * a1 - 36.0 * a2 + 3.0 * l * a3)
+    out[1] = c * (3.0 * l * a0 + 4.0 * l * l * a1 - 3.0 * l * a2 - l * l * a3)
+    out[2] = -out[0]
+    out[3] = c * (3.0 * l * a0 - l * l * a1 - 3.0 * l * a2 + 4.0 * l * l * a3)
+
+
+@numba.njit(**NB)
+def element_forces(q, v, length, axial_stiffness, flow_force, spin_inertia, g, axial_force):
     """Von Kármán axial-bending coupling (geometric stiffness) and gyroscopic forces.
 
     Element strain ε = (u2-u1)/l + qᵀK̂_g q/(2l) and tension P = EA ε + P_flow give the
     conservative forces P K̂_g q (lateral) and the axial correction EA qᵀK̂_g q/(2l) beyond the
-    linear K. Gyroscopic force Ω_e G v with the element's mean spin. ``axial_force`` receives P.
+    linear K. The gyroscopic force is Ω_e G v with the element's mean spin Ω_e and
+    G[x-z, x-y] = -F R, G[x-y, x-z] = R F, R = ``spin_inertia[e]`` = ρI_p ∫ψᵀψ dx and
+    F = diag(1, -1, 1, -1) (elements.gyroscopic_matrix). ``axial_force`` receives P.
     """
     n_el = length.size
-    gq = np.empty(12)
+    gy = np.empty(4)
+    gz = np.empty(4)
     for e in range(n_el):
         o = 6 * e
-        s = 0.0
-        for i in range(12):
-            acc = 0.0
-            for j in range(12):
-                acc += geometric[e, i, j] * q[o + j]
-            gq[i] = acc
-            s += q[o + i] * acc
-        ea = axial_stiffness[e]
         le = length[e]
-        p = ea * ((q[o + 6] - q[o]) / le + 0.5 * s / le) + flow_force[e]
+        # x-y plane (v, θz); x-z plane in the flipped variables (w, -θy)
+        v1, t1, v2, t2 = q[o + 1], q[o + 5], q[o + 7], q[o + 11]
+        w1, s1, w2, s2 = q[o + 2], -q[o + 4], q[o + 8], -q[o + 10]
+        _geometric_product(le, v1, t1, v2, t2, gy)
+        _geometric_product(le, w1, s1, w2, s2, gz)
+        quad = v1 * gy[0] + t1 * gy[1] + v2 * gy[2] + t2 * gy[3] + w1 * gz[0] + s1 * gz[1] + w2 * gz[2] + s2 * gz[3]
+        ea = axial_stiffness[e]
+        p = ea * ((q[o + 6] - q[o]) / le + 0.5 * quad / le) + flow_force[e]
         axial_force[e] = p
-        extra = ea * 0.5 * s / le
+        extra = ea * 0.5 * quad / le
         g[o] -= extra
         g[o + 6] += extra
+        g[o + 1] += p * gy[0]
+        g[o + 5] += p * gy[1]
+        g[o + 7] += p * gy[2]
+        g[o + 11] += p * gy[3]
+        g[o + 2] += p * gz[0]
+        g[o + 4] -= p * gz[1]
+        g[o + 8] += p * gz[2]
+        g[o + 10] -= p * gz[3]
         spin = 0.5 * (v[o + 3] + v[o + 9])
-        for i in range(12):
-            acc = 0.0
-            for j in range(12):
-                acc += gyroscopic[e, i, j] * v[o + j]
-            g[o + i] += p * gq[i] + spin * acc
+        if spin == 0.0:
+            continue
+        r = spin_inertia[e]
+        vy0, vy1, vy2, vy3 = v[o + 1], v[o + 5], v[o + 7], v[o + 11]
+        # F·v_xz with v_xz = (ẇ1, θ̇y1, ẇ2, θ̇y2)
+        fz0, fz1, fz2, fz3 = v[o + 2], -v[o + 4], v[o + 8], -v[o + 10]
+        for i in range(4):
+            ry = r[i, 0] * vy0 + r[i, 1] * vy1 + r[i, 2] * vy2 + r[i, 3] * vy3
+            rz = r[i, 0] * fz0 + r[i, 1] * fz1 + r[i, 2] * fz2 + r[i, 3] * fz3
+            sign = 1.0 if i % 2 == 0 else -1.0
+            # rows of the x-z dofs: -F R v_xy; rows of the x-y dofs: R F v_xz
+            g[o + _XZ[i]] -= spin * sign * ry
+            g[o + _XY[i]] += spin * rz
 
 
 @numba.njit(**NB)
@@ -372,19 +470,32 @@ def drive_forces(v, dt, p, cmd, drive0, g, drive):
 
 
 @numba.njit(**NB)
-def net_force(q, v, q0, dt, mass, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
-              geometric, gyroscopic, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0,
-              drive0, hist_phi, hist_u, meta, g, f_t, stuck, normal, bit, drive, axial_force):
-    """g(q, v) = K q + C v + f_nl(q, v) - f_ext: everything but inertia, for the given trial."""
+def nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance, radius,
+                    k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
+                    f_t, stuck, normal, bit, drive, axial_force):
+    """g = f_nl(q, v) - f_ext: every force but inertia and the linear K q + C v."""
     for i in range(g.size):
         g[i] = -constant_force[i]
-    band_matvec_add(stiffness, q, 1.0, g)
-    band_matvec_add(damping, v, 1.0, g)
-    element_forces(q, v, length, axial_stiffness, flow_force, geometric, gyroscopic, g, axial_force)
+    element_forces(q, v, length, axial_stiffness, flow_force, spin_inertia, g, axial_force)
     wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, p[P_MU_S], p[P_MU_K], f_t0, stuck0, g, f_t,
                 stuck, normal)
     bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit)
     drive_forces(v, dt, p, cmd, drive0, g, drive)
+
+
+@numba.njit(**NB)
+def net_force(q, v, q0, dt, position, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
+              spin_inertia, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0,
+              drive0, hist_phi, hist_u, meta, g, f_t, stuck, normal, bit, drive, axial_force, work_a, work_b):
+    """g(q, v) = K q + C v + f_nl(q, v) - f_ext: everything but inertia, for the given trial.
+
+    K and C are in column layout of the DOF order ``position`` (see permuted_matvec_add).
+    """
+    nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance, radius,
+                    k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
+                    f_t, stuck, normal, bit, drive, axial_force)
+    permuted_matvec_add(stiffness, position, q, 1.0, g, work_a, work_b)
+    permuted_matvec_add(damping, position, v, 1.0, g, work_a, work_b)
     for i in range(g.size):
         if fixed[i]:
             g[i] = 0.0
@@ -395,59 +506,83 @@ def net_force(q, v, q0, dt, mass, stiffness, damping, constant_force, fixed, len
 
 
 @numba.njit(**NB)
-def hht_step(dt, alpha, beta, gamma, tol, max_iter, factor, q, v, a, g_prev, mass, stiffness, damping, constant_force,
-             fixed, length, axial_stiffness, flow_force, geometric, gyroscopic, clearance, radius, k_wall, c_wall,
-             k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, q1, v1, a1, g1, f_t, stuck,
-             normal, bit, drive, axial_force, residual, force_scale):
-    """One HHT-α step by modified Newton with the pre-factorised effective matrix.
+def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_diagonal, q, v, a, g_prev, mass, stiffness,
+             damping,
+             stiffness_damping, constant_force, fixed, length, axial_stiffness, flow_force, spin_inertia, clearance,
+             radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, q1,
+             v1, a1, g1, f_t, stuck, normal, bit, drive, axial_force, residual, linear, total, nonlin, work_a, work_b,
+             force_scale):
+    """One HHT-α step by modified Newton with the pre-factorised effective matrix S.
 
     Solves M a₁ + (1+α) g(q₁, v₁) - α g₀ = 0 with Newmark's q₁, v₁ in terms of a₁. Returns
     (iterations, relative residual); iterations > max_iter means not converged and the caller
-    refactorises (or reduces the step). Inputs q, v, a, g_prev are the committed state and are
-    not modified; the trial state goes to q1, v1, a1, g1 and the *_trial outputs.
+    refactorises. The committed state (q, v, a, g_prev, *0) is not modified; the trial goes to
+    q1, v1, a1, g1 and the other outputs.
+
+    The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products once
+    per step and then updated without products: a correction Δ changes it by S_lin Δ, and
+    S Δ = -R by construction, so S_lin Δ = -R - D Δ with D the tangent diagonal in S.
+    ``stiffness_damping`` is K + c₁C (column layout), for the step's closing g₁.
     """
     n = q.size
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
+    scale = 1.0 + alpha
     for i in range(n):
-        # predictor: a₁ = 0 guess is poor for stick-slip; keep the previous acceleration
+        # predictor: constant acceleration over the step
         a1[i] = a[i]
-        q1[i] = q[i] + dt * v[i] + dt * dt * ((0.5 - beta) * a[i] + beta * a1[i])
-        v1[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a1[i])
+        q1[i] = q[i] + dt * v[i] + dt * dt * 0.5 * a[i]
+        v1[i] = v[i] + dt * a[i]
         if fixed[i]:
             q1[i] = 0.0
             v1[i] = 0.0
             a1[i] = 0.0
+        linear[i] = 0.0
+        total[i] = 0.0
+    permuted_matvec_add(stiffness, position, q1, 1.0, linear, work_a, work_b)
+    permuted_matvec_add(damping, position, v1, 1.0, linear, work_a, work_b)
+    for i in range(n):
+        g1[i] = linear[i]  # K q₁ + C v₁ at the predictor, kept for g₁
+        linear[i] *= scale
+    permuted_matvec_add(mass, position, a1, 1.0, linear, work_a, work_b)
     relative = 0.0
     for it in range(1, max_iter + 1):
-        net_force(q1, v1, q, dt, mass, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
-                  geometric, gyroscopic, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0,
-                  bit0, drive0, hist_phi, hist_u, meta, g1, f_t, stuck, normal, bit, drive, axial_force)
-        for i in range(n):
-            residual[i] = (1.0 + alpha) * g1[i] - alpha * g_prev[i]
-        band_matvec_add(mass, a1, 1.0, residual)
+        nonlinear_force(q1, v1, q, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance,
+                        radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u,
+                        meta, nonlin, f_t, stuck, normal, bit, drive, axial_force)
         worst = 0.0
         for i in range(n):
             if fixed[i]:
                 residual[i] = 0.0
-            elif abs(residual[i]) > worst:
-                worst = abs(residual[i])
+                continue
+            r = linear[i] + scale * nonlin[i] - alpha * g_prev[i]
+            residual[i] = r
+            if abs(r) > worst:
+                worst = abs(r)
         relative = worst / force_scale
         if relative <= tol:
+            # g₁ = K q₁ + C v₁ + f_nl - f_ext; the linear part moved by (K + c₁C) Σ Δ since the predictor
+            permuted_matvec_add(stiffness_damping, position, total, 1.0, g1, work_a, work_b)
+            for i in range(n):
+                g1[i] = 0.0 if fixed[i] else g1[i] + nonlin[i]
             return it, relative
-        band_cholesky_solve(factor, residual)
         for i in range(n):
-            dq = -residual[i]
+            linear[i] -= residual[i]  # S_lin Δ = -R - D Δ, first part
+        permuted_cholesky_solve(factor, position, residual, work_a)
+        for i in range(n):
             if fixed[i]:
-                dq = 0.0
+                continue
+            dq = -residual[i]
             q1[i] += dq
             v1[i] += c1 * dq
             a1[i] += c0 * dq
+            total[i] += dq
+            linear[i] -= factor_diagonal[i] * dq
     return max_iter + 1, relative
 
 
 @numba.njit(**NB)
-def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, c1, alpha, out):
+def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, depth_of_cut, c1, alpha, out):
     """Diagonal of the nonlinear tangent at ``q``: contact, stick springs, bit, drive loop.
 
     Added to the constant effective matrix when it is factorised; the modified Newton iteration
@@ -466,6 +601,8 @@ def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, bit_dof,
             out[o + 3] += scale * k_stick[i] * radius[i] ** 2
     if p[P_BIT_LAW] == BIT_RGD:
         out[bit_dof] += scale * p[P_BLADES] * p[P_ZETA] * p[P_EPS] * p[P_RADIUS]
+        if 0.0 < depth_of_cut < p[P_DF]:  # wear flats still building up: steep W_f(d)
+            out[bit_dof] += scale * p[P_BLADES] * p[P_RADIUS] * p[P_ELL] * p[P_SIGMA] / p[P_DF]
     else:
         out[bit_dof] += scale * p[P_VW_KR]
     out[bit_dof + 3] += scale * p[P_KB]

@@ -61,8 +61,7 @@ class DrillstringModel:
     element_length: np.ndarray  # [m]
     element_axial_stiffness: np.ndarray  # EA [N]
     element_flow_force: np.ndarray  # constant effective-tension change from the flow [N]
-    element_geometric: np.ndarray  # (n_el, 12, 12) geometric stiffness per newton of tension
-    element_gyroscopic: np.ndarray  # (n_el, 12, 12) G per rad/s of spin
+    element_spin_inertia: np.ndarray  # (n_el, 4, 4) ρI_p ∫ψᵀψ dx: the gyroscopic block (elements.gyroscopic_matrix)
     mass: np.ndarray  # M in band storage
     stiffness: np.ndarray  # K in band storage
     damping: np.ndarray  # C in band storage
@@ -99,6 +98,28 @@ class DrillstringModel:
 
     def section_at_top(self) -> Section:
         return self.sections[int(self.element_section[0])]
+
+    def geometric_stiffness(self, axial_force: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
+        """Σ P_e K̂_g,e in band storage: the stress stiffness of a given tension distribution.
+
+        With ``q``, the full tangent of the von Kármán strain ε = (u₂-u₁)/l + qᵀK̂_g q/(2l) beyond
+        the linear K: P K̂_g + (EA/l)(a bᵀ + b aᵀ + b bᵀ), a = ∂(u₂-u₁), b = K̂_g q. Statics
+        needs it (a sagging string with a free axial end couples strongly); modal analysis and
+        the dynamic tangent use P K̂_g alone.
+        """
+        out = banded.empty_band(self.n_dof)
+        axial = np.zeros(12)
+        axial[0], axial[6] = -1.0, 1.0
+        for e, length in enumerate(self.element_length):
+            unit = elements.geometric_stiffness_unit(length)
+            block = axial_force[e] * unit
+            if q is not None:
+                b = unit @ q[N_DOF * e : N_DOF * e + 12]
+                block = block + self.element_axial_stiffness[e] / length * (
+                    np.outer(axial, b) + np.outer(b, axial) + np.outer(b, b)
+                )
+            banded.add_element(out, N_DOF * e, block)
+        return out
 
 
 def _node_positions(config: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -161,8 +182,7 @@ def build_model(config: Config) -> DrillstringModel:
 
     mass, stiffness, damping = banded.empty_band(n_dof), banded.empty_band(n_dof), banded.empty_band(n_dof)
     force = np.zeros(n_dof)
-    geometric = np.zeros((n_el, 12, 12))
-    gyroscopic = np.zeros((n_el, 12, 12))
+    spin_inertia = np.zeros((n_el, 4, 4))
     theta1, theta2 = config.damping.mass_coefficient, config.damping.stiffness_coefficient
     for e in range(n_el):
         section, fluid, length = sections[element_section[e]], fluids[element_section[e]], lengths[e]
@@ -178,8 +198,7 @@ def build_model(config: Config) -> DrillstringModel:
         banded.add_element(mass, first, m_e)
         banded.add_element(stiffness, first, k_e)
         banded.add_element(damping, first, c_e)
-        geometric[e] = elements.geometric_stiffness_unit(length)
-        gyroscopic[e] = elements.gyroscopic_matrix(length, section)
+        spin_inertia[e] = elements.planar_rotary_inertia(length, section.polar_inertia_per_length, phi)
         w = -fluid["buoyed_weight"]  # downward load per metre on v
         force[first + DOF["v"]] += w * length / 2.0
         force[first + DOF["theta_z"]] += w * length**2 / 12.0
@@ -231,8 +250,7 @@ def build_model(config: Config) -> DrillstringModel:
         element_length=lengths,
         element_axial_stiffness=np.array([sections[i].axial_stiffness for i in element_section]),
         element_flow_force=np.array([fluids[i]["flow_force"] for i in element_section]),
-        element_geometric=geometric,
-        element_gyroscopic=gyroscopic,
+        element_spin_inertia=spin_inertia,
         mass=mass,
         stiffness=stiffness,
         damping=damping,

@@ -78,13 +78,11 @@ def solve_static(
         g_free = np.where(fixed, 0.0, g)
         if np.abs(g_free).max() <= tol * scale and iteration > 1:
             break
-        tangent = model.stiffness.copy()
-        for e in range(model.element_length.size):
-            banded.add_element(tangent, N_DOF * e, scratch.axial_force[e] * model.element_geometric[e])
+        tangent = model.stiffness + model.geometric_stiffness(scratch.axial_force, q)
         diag = np.zeros(n)
         kern.tangent_diagonal(q, 1.0, model.node_clearance, model.node_contact_radius, model.node_wall_stiffness,
                               zeros[: model.n_nodes], zeros[: model.n_nodes], model.bit_node * N_DOF, static_params,
-                              np.array([1.0, 0, 0, 1.0]), 0.0, 0.0, diag)
+                              np.array([1.0, 0, 0, 1.0]), 0.0, 0.0, 0.0, diag)
         diag[bit_u] = 0.0
         diag[model.dof(model.bit_node, "theta_x")] = 0.0
         tangent[0] += diag
@@ -120,6 +118,10 @@ class _Scratch:
 
     def __init__(self, model: DrillstringModel) -> None:
         nn = model.n_nodes
+        self.stiffness = kern.band_columns(model.stiffness)
+        self.no_damping = np.zeros_like(self.stiffness)
+        self.identity = np.arange(model.n_dof)
+        self.work = (np.zeros(model.n_dof), np.zeros(model.n_dof))
         self.g = np.zeros(model.n_dof)
         self.f_t = np.zeros((nn, 2))
         self.stuck = np.zeros(nn, dtype=np.int8)
@@ -133,13 +135,13 @@ class _Scratch:
 
     def net_force(self, q, v, model, params, cmd, fixed) -> np.ndarray:
         nn = model.n_nodes
-        kern.net_force(q, v, q, 1.0, model.mass, model.stiffness, np.zeros_like(model.damping), model.constant_force,
+        kern.net_force(q, v, q, 1.0, self.identity, self.stiffness, self.no_damping, model.constant_force,
                        fixed, model.element_length, model.element_axial_stiffness, model.element_flow_force,
-                       model.element_geometric, model.element_gyroscopic, model.node_clearance,
+                       model.element_spin_inertia, model.node_clearance,
                        model.node_contact_radius, model.node_wall_stiffness, np.zeros(nn), model.node_stick_stiffness,
                        model.bit_node * N_DOF, _rgd(params), cmd, np.zeros((nn, 2)), np.zeros(nn, dtype=np.int8),
                        np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT), self.hist_phi, self.hist_u, self.meta, self.g,
-                       self.f_t, self.stuck, self.normal, self.bit, self.drive, self.axial_force)
+                       self.f_t, self.stuck, self.normal, self.bit, self.drive, self.axial_force, *self.work)
         return self.g.copy()
 
 

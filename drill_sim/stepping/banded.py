@@ -66,3 +66,50 @@ def reference_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """LAPACK pbtrf + pbtrs through scipy: the slow, clear twin of the numba band solver."""
     factor = scipy.linalg.cholesky_banded(ab, lower=True)
     return scipy.linalg.cho_solve_banded((factor, True), rhs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Decoupled order. The linear matrices (M, K, C and so the effective matrix, whose tangent part
+# is diagonal) never couple axial, torsional and the two bending planes; only the nonlinear
+# forces do, and they live in the residual. Numbered plane by plane,
+#
+#     [u_0..u_N-1 | θx_0..θx_N-1 | v_0, θz_0, v_1, θz_1, ... | w_0, θy_0, w_1, θy_1, ...]
+#
+# the same matrices have half-bandwidth 3 instead of 11, so a solve or product costs about a
+# quarter. The kernels keep node-major vectors and permute only inside the linear algebra.
+
+DECOUPLED_BANDWIDTH = 3
+
+
+def decoupled_order(n_nodes: int) -> np.ndarray:
+    """position[node-major dof] = index in the decoupled order."""
+    n = n_nodes
+    node = np.arange(n)
+    position = np.empty(6 * n, dtype=np.int64)
+    position[0::6] = node  # u
+    position[3::6] = n + node  # θx
+    position[1::6] = 2 * n + 2 * node  # v
+    position[5::6] = 2 * n + 2 * node + 1  # θz
+    position[2::6] = 4 * n + 2 * node  # w
+    position[4::6] = 4 * n + 2 * node + 1  # θy
+    return position
+
+
+def to_decoupled(ab: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """A node-major lower band matrix in the decoupled order, as a lower band of width 3.
+
+    Raises ValueError if the matrix couples DOF kinds (then the decoupled solve would be wrong).
+    """
+    bands, n = ab.shape
+    out = np.zeros((DECOUPLED_BANDWIDTH + 1, n))
+    for k in range(bands):
+        for j in range(n - k):
+            value = ab[k, j]
+            if value == 0.0:
+                continue
+            a, b = position[j + k], position[j]
+            lo, hi = min(a, b), max(a, b)
+            if hi - lo > DECOUPLED_BANDWIDTH:
+                raise ValueError(f"matrix couples dofs {j} and {j + k} across DOF kinds")
+            out[hi - lo, lo] += value
+    return out

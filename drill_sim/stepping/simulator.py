@@ -15,7 +15,7 @@ and force evaluations), and a refactorisation O(n b²).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,10 +24,32 @@ from drill_sim.errors import CommandError, SolverError
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics.statics import Equilibrium, _pin, solve_static
+from drill_sim.stepping import banded
 from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
 
 HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
 FAST_ITERATIONS = 8  # modified-Newton iterations before the effective matrix is refactorised
+MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
+
+
+@dataclass
+class _Stepping:
+    """HHT coefficients, effective matrix and its current factor for one step size."""
+
+    dt: float
+    c0: float  # 1/(β dt²)
+    c1: float  # γ/(β dt)
+    base_matrix: np.ndarray  # c₀M + (1+α)(K + c₁C), decoupled lower band (without the tangent diagonal)
+    stiffness_damping: np.ndarray  # K + c₁C, column layout, decoupled order
+    factor: np.ndarray | None = None
+    factor_diagonal: np.ndarray | None = None
+
+    @classmethod
+    def build(cls, sim: Simulator, dt: float) -> _Stepping:
+        m = sim.model
+        c0, c1 = 1.0 / (sim.beta * dt**2), sim.gamma / (sim.beta * dt)
+        base = sim._decoupled(c0 * m.mass + (1.0 + sim.alpha) * (m.stiffness + c1 * m.damping))
+        return cls(dt, c0, c1, base, kern.band_columns(sim._decoupled(m.stiffness + c1 * m.damping)))
 
 
 @dataclass
@@ -52,6 +74,7 @@ class SimState:
     hook_load_cmd: float
     steps: int = 0
     refactorisations: int = 0
+    substeps: int = 0  # half steps taken where a full step stalled
 
     def copy(self) -> SimState:
         return replace(self, **{k: np.copy(v) for k, v in self.__dict__.items() if isinstance(v, np.ndarray)})
@@ -71,7 +94,10 @@ class _Trial:
     bit: np.ndarray
     drive: np.ndarray
     axial_force: np.ndarray
-    residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    residual: np.ndarray
+    linear: np.ndarray
+    total: np.ndarray
+    nonlinear: np.ndarray
 
 
 def pack_parameters(config: Config, model: DrillstringModel) -> np.ndarray:
@@ -118,17 +144,24 @@ class Simulator:
         self.alpha = solver.hht_alpha if solver.integrator is Integrator.HHT else 0.0
         self.beta = (1.0 - self.alpha) ** 2 / 4.0
         self.gamma = 0.5 - self.alpha
-        self._c0 = 1.0 / (self.beta * self.dt**2)
-        self._c1 = self.gamma / (self.beta * self.dt)
-        self._base_matrix = self._effective_matrix_without_tangent()
+        m = self.model
+        self._position = banded.decoupled_order(m.n_nodes)
+        decoupled = lambda ab: banded.to_decoupled(ab, self._position)  # noqa: E731
+        self._decoupled = decoupled
+        self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
+        self._mass = kern.band_columns(decoupled(m.mass))
+        self._stiffness = kern.band_columns(decoupled(m.stiffness))
+        self._damping = kern.band_columns(decoupled(m.damping))
+        self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
+        self._levels: list[_Stepping] = []
         self.equilibrium = self._equilibrium()
         self._initial = self._initial_state(self.equilibrium)
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
                                float(self.model.node_buoyed_weight.max()), 1e-6)
         self.state = self._initial.copy()
         self._trial = self._new_trial()
-        self._factor = self._factorise(self.state.q)
-        self._initial_factor = self._factor.copy()
+        self._factorise(self._stepping(0), self.state.q, self.state.bit[kern.B_DOC])
+        self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
         bit = self.model.bit_node * N_DOF
         self._bit_u, self._bit_theta = bit + DOF["u"], bit + DOF["theta_x"]
         self._surface_step = 2.0 * math.pi / config.bit.blades / 512.0
@@ -191,34 +224,37 @@ class Simulator:
         n, nn = self.model.n_dof, self.model.n_nodes
         return _Trial(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((nn, 2)),
                       np.zeros(nn, dtype=np.int8), np.zeros(nn), np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT),
-                      np.zeros(self.model.element_length.size), np.zeros(n))
+                      np.zeros(self.model.element_length.size), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
 
-    def _effective_matrix_without_tangent(self) -> np.ndarray:
-        m = self.model
-        return self._c0 * m.mass + (1.0 + self.alpha) * (m.stiffness + self._c1 * m.damping)
+    def _stepping(self, depth: int) -> _Stepping:
+        """Integrator coefficients and factor for a step of dt / 2**depth (made on first use)."""
+        while len(self._levels) <= depth:
+            self._levels.append(_Stepping.build(self, self.dt / 2 ** len(self._levels)))
+        return self._levels[depth]
 
-    def _factorise(self, q: np.ndarray) -> np.ndarray:
+    def _factorise(self, level: _Stepping, q: np.ndarray, depth_of_cut: float) -> None:
         m = self.model
         diag = np.zeros(m.n_dof)
-        kern.tangent_diagonal(q, self.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
+        kern.tangent_diagonal(q, level.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
                               m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params,
-                              self.state.commands, self._c1, self.alpha, diag)
-        matrix = self._base_matrix.copy()
-        matrix[0] += diag
-        _pin(matrix, m.fixed)
-        if not kern.band_cholesky(matrix):
+                              self.state.commands, depth_of_cut, level.c1, self.alpha, diag)
+        matrix = level.base_matrix.copy()
+        matrix[0, self._position] += diag
+        _pin(matrix, self._fixed_decoupled)
+        factor = np.empty((m.n_dof, matrix.shape[0]))
+        if not kern.band_cholesky(matrix, factor):
             raise SolverError(self.state.time, 0, float("nan"))
-        return matrix
+        level.factor, level.factor_diagonal = factor, diag
 
     def _net_force(self, state: SimState, q: np.ndarray, v: np.ndarray, out: _Trial) -> None:
         m = self.model
-        kern.net_force(q, v, state.q, self.dt, m.mass, m.stiffness, m.damping, m.constant_force, m.fixed,
-                       m.element_length, m.element_axial_stiffness, m.element_flow_force, m.element_geometric,
-                       m.element_gyroscopic, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
+        kern.net_force(q, v, state.q, self.dt, self._position, self._stiffness, self._damping, m.constant_force, m.fixed,
+                       m.element_length, m.element_axial_stiffness, m.element_flow_force,
+                       m.element_spin_inertia, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
                        m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params, state.commands,
                        state.wall_force, state.wall_stuck, state.bit, state.drive, state.hist_phi, state.hist_u,
                        state.hist_meta, out.g, out.wall_force, out.wall_stuck, out.normal, out.bit, out.drive,
-                       out.axial_force)
+                       out.axial_force, *self._work)
 
     # ------------------------------------------------------------------ commands
 
@@ -246,36 +282,58 @@ class Simulator:
     def reset(self) -> None:
         """Back to the initial static equilibrium and initial commands."""
         self.state = self._initial.copy()
-        self._factor = self._initial_factor.copy()
+        del self._levels[1:]
+        self._levels[0].factor, self._levels[0].factor_diagonal = (f.copy() for f in self._initial_factor)
 
     # ------------------------------------------------------------------ stepping
 
     def step(self) -> None:
-        """Advance one time step. On failure the state is left at the last good step."""
-        s, t, m = self.state, self._trial, self.model
-        rate = self.config.top_drive.hook_load_rate * self.dt
-        hook = s.commands[kern.C_HOOK]
-        s.commands[kern.C_HOOK] = hook + min(max(s.hook_load_cmd - hook, -rate), rate)
-        iterations, residual = self._attempt(FAST_ITERATIONS)
-        if iterations > FAST_ITERATIONS:
-            self._factor = self._factorise(t.q)
-            s.refactorisations += 1
-            iterations, residual = self._attempt(self.config.solver.max_iterations)
-            if iterations > self.config.solver.max_iterations:
-                s.commands[kern.C_HOOK] = hook
-                raise SolverError(s.time + self.dt, iterations - 1, residual)
-        self._commit()
+        """Advance one time step ``solver.time_step``. On failure the state stays at the last good step.
 
-    def _attempt(self, max_iter: int) -> tuple[int, float]:
+        A step whose Newton iteration stalls even after refactorising is retried as two half
+        steps, down to dt/2**MAX_HALVINGS, before a :class:`SolverError` is raised: the rare
+        violent event (a bit bounce, the whole string breaking free) then costs a few small
+        steps instead of ending the run.
+        """
+        self._substep(0)
+        s = self.state
+        s.steps += 1
+        s.time = s.steps * self.dt
+
+    def _substep(self, depth: int) -> None:
+        s, t = self.state, self._trial
+        level = self._stepping(depth)
+        if level.factor is None:
+            self._factorise(level, s.q, s.bit[kern.B_DOC])
+        hook = s.commands[kern.C_HOOK]
+        rate = self.config.top_drive.hook_load_rate * level.dt
+        s.commands[kern.C_HOOK] = hook + min(max(s.hook_load_cmd - hook, -rate), rate)
+        iterations, residual = self._attempt(level, FAST_ITERATIONS)
+        if iterations > FAST_ITERATIONS:
+            self._factorise(level, t.q, t.bit[kern.B_DOC])
+            s.refactorisations += 1
+            iterations, residual = self._attempt(level, self.config.solver.max_iterations)
+        if iterations <= self.config.solver.max_iterations:
+            self._commit()
+            return
+        s.commands[kern.C_HOOK] = hook
+        if depth == MAX_HALVINGS:
+            raise SolverError(s.time + level.dt, iterations - 1, residual)
+        s.substeps += 2
+        self._substep(depth + 1)
+        self._substep(depth + 1)
+
+    def _attempt(self, level: _Stepping, max_iter: int) -> tuple[int, float]:
         s, t, m = self.state, self._trial, self.model
         return kern.hht_step(
-            self.dt, self.alpha, self.beta, self.gamma, self.config.solver.tolerance, max_iter, self._factor, s.q, s.v,
-            s.a, s.g, m.mass, m.stiffness, m.damping, m.constant_force, m.fixed, m.element_length,
-            m.element_axial_stiffness, m.element_flow_force, m.element_geometric, m.element_gyroscopic,
+            level.dt, self.alpha, self.beta, self.gamma, self.config.solver.tolerance, max_iter, self._position,
+            level.factor, level.factor_diagonal, s.q, s.v, s.a, s.g, self._mass, self._stiffness, self._damping,
+            level.stiffness_damping, m.constant_force, m.fixed, m.element_length,
+            m.element_axial_stiffness, m.element_flow_force, m.element_spin_inertia,
             m.node_clearance, m.node_contact_radius, m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness,
             m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.bit, s.drive, s.hist_phi,
             s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.bit, t.drive,
-            t.axial_force, t.residual, self.force_scale)
+            t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale)
 
     def _commit(self) -> None:
         s, t = self.state, self._trial
@@ -301,8 +359,6 @@ class Simulator:
         else:
             turned = max(angle - previous_angle, 0.0)
             s.bit[kern.B_ROCK] = rock + self.params[kern.P_VW_KD] * s.bit[kern.B_WOB] * turned / (2.0 * math.pi)
-        s.time = (s.steps + 1) * self.dt
-        s.steps += 1
 
     def advance(self, duration: float) -> None:
         """Step until ``duration`` more simulated seconds have passed (whole steps)."""

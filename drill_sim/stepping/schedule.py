@@ -1,0 +1,261 @@
+"""A command schedule: top-drive and hook-load setpoints as functions of simulated time.
+
+Why a schedule and not a script: a run is reproducible only if its inputs are data. A schedule
+file (YAML, or CSV for spreadsheets) lists entries, each setting one or more channels at a
+time::
+
+    commands:
+      - {time: 0, top_drive_speed: 3.0, hook_load: 950000}
+      - {time: 20, top_drive_speed: 6.0, ramp: true}   # 3 -> 6 rad/s linearly over 0..20 s
+      - {time: 40, top_drive_torque: 20000}            # the drive switches to torque mode
+
+Channels (SI, except where the name says the unit):
+
+* ``top_drive_speed`` [rad/s]: speed setpoint of the drive's speed loop (speed mode);
+* ``top_drive_rpm`` [rev/min]: the same channel given in rev/min (converted to rad/s);
+* ``top_drive_torque`` [N·m]: motor torque, applied directly (torque mode);
+* ``hook_load`` [N]: hook-load setpoint (the simulator rate-limits the applied hook load).
+
+Semantics: an entry sets the channel's target at its time, held until the channel's next
+entry; if that next entry has ``ramp: true`` the value instead moves linearly between the two.
+Speed and torque are the two modes of one drive, so they form one sequence: the latest of
+them decides the mode, and a ramp must start from an entry of the same mode. Before a
+channel's first entry nothing is commanded and the config's initial commands hold. Times are
+simulated seconds (the simulator's clock, starting at 0).
+
+Every problem is a :class:`~drill_sim.errors.ScheduleError` with one line naming the file, the
+entry index and the key.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from drill_sim.config import Config
+from drill_sim.errors import ScheduleError
+
+SPEED = "top_drive_speed"
+RPM = "top_drive_rpm"
+TORQUE = "top_drive_torque"
+HOOK_LOAD = "hook_load"
+
+#: Channels an entry may set, with their unit (for messages and docs).
+CHANNELS: dict[str, str] = {SPEED: "rad/s", RPM: "rev/min", TORQUE: "N·m", HOOK_LOAD: "N"}
+#: Channels that cannot be negative.
+_NON_NEGATIVE = (SPEED, RPM, HOOK_LOAD)
+_KEYS = ("time", "ramp", *CHANNELS)
+_RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """One channel's value at one entry (rpm already converted to ``top_drive_speed``)."""
+
+    index: int  # entry index in the file (for messages)
+    time: float  # [s]
+    channel: str  # SPEED, TORQUE or HOOK_LOAD
+    value: float  # SI
+    ramp: bool  # ramp to this value from the previous setpoint of the sequence
+
+
+class _Track:
+    """One sequence of setpoints (the drive, or the hook load) with O(log n) look-up."""
+
+    def __init__(self, points: list[Setpoint]) -> None:
+        self.points = points
+        self.times = [p.time for p in points]
+
+    def at(self, t: float) -> tuple[str, float] | None:
+        k = bisect.bisect_right(self.times, t) - 1
+        if k < 0:
+            return None
+        here = self.points[k]
+        if k + 1 < len(self.points) and self.points[k + 1].ramp:
+            nxt = self.points[k + 1]
+            fraction = (t - here.time) / (nxt.time - here.time)
+            return here.channel, here.value + (nxt.value - here.value) * fraction
+        return here.channel, here.value
+
+
+class Schedule:
+    """Setpoints against time. ``Schedule()`` is the empty schedule: the config's commands hold."""
+
+    def __init__(self, setpoints: Sequence[Setpoint] = (), source: str = "schedule") -> None:
+        self.source = source
+        self.setpoints: tuple[Setpoint, ...] = tuple(setpoints)
+        drive = [p for p in self.setpoints if p.channel in (SPEED, TORQUE)]
+        hook = [p for p in self.setpoints if p.channel == HOOK_LOAD]
+        for track in (drive, hook):
+            for previous, point in zip([None, *track[:-1]], track):
+                if not point.ramp:
+                    continue
+                if previous is None:
+                    raise ScheduleError(
+                        f"{source}: commands[{point.index}].ramp: no earlier {point.channel} entry to ramp from"
+                    )
+                if previous.channel != point.channel:
+                    raise ScheduleError(
+                        f"{source}: commands[{point.index}].ramp: cannot ramp from {previous.channel} "
+                        f"(commands[{previous.index}]) to {point.channel}"
+                    )
+        self._drive = _Track(drive)
+        self._hook = _Track(hook)
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def load(cls, path: str | Path) -> Schedule:
+        """Read a ``.yaml``/``.yml`` or ``.csv`` schedule file."""
+        path = Path(path)
+        if not path.is_file():
+            raise ScheduleError(f"{path}: schedule file not found")
+        if path.suffix.lower() == ".csv":
+            return cls.from_entries(_read_csv(path), str(path))
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as err:
+            mark = getattr(err, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise ScheduleError(f"{path}: not valid YAML{where}") from None
+        if not isinstance(data, dict) or set(data) != {"commands"}:
+            raise ScheduleError(f"{path}: expected a mapping with the single key 'commands' (a list of entries)")
+        return cls.from_entries(data["commands"], str(path))
+
+    @classmethod
+    def from_entries(cls, entries: Any, source: str = "schedule") -> Schedule:
+        """Validate plain entries (dicts as in the YAML file) and build the schedule."""
+        if entries is None:
+            entries = []
+        if not isinstance(entries, list):
+            raise ScheduleError(f"{source}: commands must be a list of entries, got {type(entries).__name__}")
+        setpoints: list[Setpoint] = []
+        last_time = -math.inf
+        for i, entry in enumerate(entries):
+            where = f"{source}: commands[{i}]"
+            if not isinstance(entry, Mapping):
+                raise ScheduleError(f"{where}: an entry must be a mapping like {{time: 0, top_drive_speed: 3}}")
+            for key in entry:
+                if key not in _KEYS:
+                    raise ScheduleError(f"{where}.{key}: unknown key (known: {', '.join(_KEYS)})")
+            if "time" not in entry:
+                raise ScheduleError(f"{where}.time: missing")
+            time = _number(entry["time"], f"{where}.time")
+            if time < 0:
+                raise ScheduleError(f"{where}.time: {time:g} s is negative")
+            if time <= last_time:
+                raise ScheduleError(f"{where}.time: {time:g} s is not after the previous entry's {last_time:g} s")
+            last_time = time
+            ramp = entry.get("ramp", False)
+            if not isinstance(ramp, bool):
+                raise ScheduleError(f"{where}.ramp: {ramp!r} is not true or false")
+            channels = [key for key in CHANNELS if key in entry]
+            if not channels:
+                raise ScheduleError(f"{where}: sets no channel (give one of {', '.join(CHANNELS)})")
+            drive = [key for key in channels if key in (SPEED, RPM, TORQUE)]
+            if len(drive) > 1:
+                raise ScheduleError(f"{where}.{drive[1]}: conflicts with {drive[0]} in the same entry")
+            for key in channels:
+                value = _number(entry[key], f"{where}.{key}")
+                if key in _NON_NEGATIVE and value < 0:
+                    raise ScheduleError(f"{where}.{key}: {value:g} {CHANNELS[key]} is negative")
+                channel = SPEED if key == RPM else key
+                si = value * _RPM_TO_RAD_S if key == RPM else value
+                setpoints.append(Setpoint(i, time, channel, si, ramp))
+        return cls(setpoints, source)
+
+    # ------------------------------------------------------------------ use
+
+    def __bool__(self) -> bool:
+        return bool(self.setpoints)
+
+    @property
+    def end_time(self) -> float:
+        """Time of the last entry [s] (0 for the empty schedule)."""
+        return max((p.time for p in self.setpoints), default=0.0)
+
+    def commands_at(self, t: float) -> dict[str, float]:
+        """The setpoints in force at simulated time ``t``: channel -> SI value.
+
+        Holds at most one of ``top_drive_speed``/``top_drive_torque`` (the drive's mode at
+        ``t``) and ``hook_load``; a channel before its first entry is absent.
+        """
+        result: dict[str, float] = {}
+        for track in (self._drive, self._hook):
+            found = track.at(t)
+            if found is not None:
+                result[found[0]] = found[1]
+        return result
+
+    def check_against(self, config: Config) -> None:
+        """Refuse setpoints the simulator would refuse mid-run (beyond the drive's limits).
+
+        Done before the run so that a typo fails at once with the entry's index, not after
+        minutes of simulation with a :class:`~drill_sim.errors.CommandError`.
+        """
+        td = config.top_drive
+        for p in self.setpoints:
+            key = p.channel
+            if p.channel == SPEED and p.value > td.max_speed:
+                raise ScheduleError(
+                    f"{self.source}: commands[{p.index}].{key}: {p.value:g} rad/s exceeds "
+                    f"top_drive.max_speed {td.max_speed:g} rad/s"
+                )
+            if p.channel == TORQUE and abs(p.value) > td.max_torque:
+                raise ScheduleError(
+                    f"{self.source}: commands[{p.index}].{key}: {p.value:g} N·m exceeds "
+                    f"top_drive.max_torque {td.max_torque:g} N·m"
+                )
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScheduleError(f"{where}: {value!r} is not a number")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ScheduleError(f"{where}: {number} is not finite")
+    return number
+
+
+_TRUE = {"true", "yes", "1"}
+_FALSE = {"false", "no", "0", ""}
+
+
+def _read_csv(path: Path) -> list[dict[str, Any]]:
+    """CSV rows -> entries: a header row of keys, empty cells leave a channel unset."""
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScheduleError(f"{path}: cannot read ({err})") from None
+    rows = [r for r in rows if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    if not rows:
+        return []
+    header = [h.strip() for h in rows[0]]
+    entries: list[dict[str, Any]] = []
+    for i, row in enumerate(rows[1:]):
+        if len(row) > len(header):
+            raise ScheduleError(f"{path}: commands[{i}]: {len(row)} cells but {len(header)} columns")
+        entry: dict[str, Any] = {}
+        for key, cell in zip(header, row):
+            cell = cell.strip()
+            if key == "ramp":
+                if cell.lower() not in _TRUE | _FALSE:
+                    raise ScheduleError(f"{path}: commands[{i}].ramp: {cell!r} is not true or false")
+                entry["ramp"] = cell.lower() in _TRUE
+            elif cell:
+                try:
+                    entry[key] = float(cell)
+                except ValueError:
+                    entry[key] = cell  # from_entries names the key and refuses it
+            elif key not in _KEYS:
+                entry[key] = None  # an unknown column is refused even when empty
+        entries.append(entry)
+    return entries

@@ -1,0 +1,139 @@
+"""Headless runs: recording, schedules, determinism, clean stops (short strings, short runs)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drill_sim.config import Config, load
+from drill_sim.errors import SolverError
+from drill_sim.io import BagRecorder, read_bag, read_config
+from drill_sim.io import topics as t
+from drill_sim.stepping.run import run_headless
+from drill_sim.stepping.schedule import Schedule
+from drill_sim.stepping.simulator import Simulator
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ("sections.0.length=200",)  # the default rig with a 500 m string: ~5x real time
+
+
+@pytest.fixture(scope="module")
+def config() -> Config:
+    return load(ROOT / "config/default.yaml", SHORT)
+
+
+def test_run_records_every_topic_and_matches_the_in_memory_samples(config: Config, tmp_path: Path) -> None:
+    sim = Simulator(config)
+    schedule = Schedule.from_entries([
+        {"time": 0.0, "top_drive_speed": 3.0},
+        {"time": 0.5, "top_drive_speed": 5.0},
+        {"time": 0.8, "top_drive_torque": 15000.0},
+    ])
+    summary = run_headless(sim, 1.0, schedule, BagRecorder(tmp_path / "run.mcap"), progress=False)
+    assert summary.simulated_time == pytest.approx(1.0)
+    assert summary.n_samples == 101 and summary.output_rate == pytest.approx(100.0)
+    assert not summary.interrupted and summary.output == tmp_path / "run"
+    bag = read_bag(tmp_path / "run.mcap")
+    for topic in t.OUTPUT_TOPICS:
+        assert len(bag[topic.name]) == 101, topic.name
+    state = bag["drill/state"]
+    np.testing.assert_array_equal(state["wob"], summary.samples.wob)
+    np.testing.assert_array_equal(state["bit_speed"], summary.samples.bit_speed)
+    np.testing.assert_allclose(state.time, summary.samples.time, atol=1e-9)
+    assert read_config(tmp_path / "run.mcap") == _dump(config)
+    speed_cmd = bag["top_drive/speed_cmd"]
+    np.testing.assert_allclose(speed_cmd.time, [0.0, 0.5])
+    np.testing.assert_array_equal(speed_cmd.value, [3.0, 5.0])
+    np.testing.assert_array_equal(bag["top_drive/torque_cmd"].value, [15000.0])
+    np.testing.assert_allclose(bag["top_drive/torque_cmd"].time, [0.8])
+    np.testing.assert_array_equal(bag["hook_load_cmd"].value, [config.top_drive.initial_hook_load])
+    cmd = summary.samples.top_drive_speed_cmd
+    assert cmd[0] == 3.0 and cmd[60] == 5.0
+    motor = summary.samples.motor_torque
+    assert np.all(motor[81:] == 15000.0)  # torque mode from 0.8 s
+
+
+def _dump(config: Config) -> str:
+    from drill_sim.config import dump
+
+    return dump(config)
+
+
+def test_ramp_is_applied_every_step(config: Config) -> None:
+    sim = Simulator(config)
+    schedule = Schedule.from_entries([{"time": 0.0, "top_drive_speed": 3.0},
+                                      {"time": 0.2, "top_drive_speed": 4.0, "ramp": True}])
+    summary = run_headless(sim, 0.3, schedule, progress=False)
+    cmd = summary.samples.top_drive_speed_cmd
+    # the command applied before the step that ends at t: schedule(t - dt)
+    np.testing.assert_allclose(cmd[1:21], 3.0 + (summary.samples.time[1:21] - sim.dt) / 0.2, rtol=1e-12)
+    assert np.all(cmd[21:] == 4.0)
+
+
+def test_identical_inputs_give_bit_identical_runs(config: Config) -> None:
+    schedule = Schedule.from_entries([{"time": 0.0, "top_drive_speed": 4.0, "hook_load": 940e3},
+                                      {"time": 0.4, "top_drive_speed": 2.0, "ramp": True}])
+    runs = [run_headless(Simulator(config), 0.8, schedule, progress=False) for _ in range(2)]
+    sim = Simulator(config)
+    run_headless(sim, 0.3, progress=False)
+    sim.reset()
+    runs.append(run_headless(sim, 0.8, schedule, progress=False))
+    for other in runs[1:]:
+        for name in runs[0].samples.__dataclass_fields__:
+            np.testing.assert_array_equal(getattr(other.samples, name), getattr(runs[0].samples, name), err_msg=name)
+
+
+def test_sigint_stops_cleanly_and_restores_handlers(config: Config, tmp_path: Path) -> None:
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    sim = Simulator(config)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        summary = run_headless(sim, 600.0, recorder=BagRecorder(tmp_path / "cut.mcap"), progress=False)
+    finally:
+        timer.cancel()
+    assert summary.interrupted and summary.stop_signal == signal.SIGINT
+    assert 0 < summary.simulated_time < 600.0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert (tmp_path / "cut" / "metadata.yaml").is_file()
+    assert len(read_bag(tmp_path / "cut.mcap")["drill/state"]) == summary.n_samples
+
+
+def test_solver_error_closes_the_recording(config: Config, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    sim = Simulator(config)
+    step = sim.step
+
+    def failing_step() -> None:
+        if sim.state.steps == 250:
+            raise SolverError(sim.time + sim.dt, 30, 0.5)
+        step()
+
+    monkeypatch.setattr(sim, "step", failing_step)
+    with pytest.raises(SolverError, match="t = 0.251000 s"):
+        run_headless(sim, 1.0, recorder=BagRecorder(tmp_path / "fail.mcap"), progress=False)
+    state = read_bag(tmp_path / "fail.mcap")["drill/state"]
+    assert len(state) == 26 and state.time[-1] == pytest.approx(0.25)
+
+
+def test_progress_bar_runs(config: Config, capsys: pytest.CaptureFixture[str]) -> None:
+    run_headless(Simulator(config), 0.2, progress=True)
+    captured = capsys.readouterr()
+    assert "simulated" in captured.err and "0.2/0.2 s" in captured.err
+    assert captured.out == ""  # the bar goes to stderr, stdout stays for the summary
+
+
+def test_stock_configs_load_and_the_lab_rig_steps_stably() -> None:
+    default = load(ROOT / "config/default.yaml")
+    assert default.string_length == 3000.0
+    assert [s.distance_from_bit for s in default.sections[2].stabilisers] == [10.0, 40.0]
+    lab = load(ROOT / "config/lab_scale.yaml")
+    sim = Simulator(lab)
+    assert sim.model.vertical_weight - lab.top_drive.initial_hook_load == pytest.approx(14.7, abs=0.05)
+    summary = run_headless(sim, 1.0, progress=False)
+    assert np.all(np.isfinite(summary.samples.bit_speed))
+    assert summary.samples.top_drive_speed[-1] == pytest.approx(lab.top_drive.initial_speed_cmd, rel=0.2)
