@@ -91,7 +91,7 @@ solver:
   time_step: 0.001                # Δt [s]
   integrator: hht                 # hht or newmark
   hht_alpha: -0.05                # α [-], in [-1/3, 0]
-  tolerance: 1.0e-6               # relative Newton residual
+  tolerance: 1.0e-5               # relative Newton residual
   max_iterations: 30
 
 output:

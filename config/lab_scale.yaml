@@ -63,16 +63,21 @@ top_drive:
   speed_ki: 1.643                 # K_i [N·m/rad] = 1.5e5 · c_F c_l
   mode: speed
   max_speed: 84.0                 # ω_max [rad/s] = 30 / c_t
-  initial_speed_cmd: 8.4          # ω_cmd,0 [rad/s] = 3.0 / c_t (80 rpm)
+  initial_speed_cmd: 10.47        # ω_cmd,0 [rad/s]: 100 rpm, the paper's lowest lab speed (Table 3)
   initial_hook_load: 15.81        # HL_0 [N] = W_v - 14.7 N: top force 1.5 kgf
   hook_load_rate: 15.3            # dHL/dt [N/s] = 50e3 · c_F / c_t
 
 bit:
-  law: rgd
+  # The lab "bit" is an end piece pressed against the loading system's plate, which measures
+  # the axial force (paper §4.1): friction, not cutting. So the lab uses the velocity-weakening
+  # law with no penetration (drillability 0) and the plate's spring as rock stiffness; the RGD
+  # values below are the similarity-scaled field values, for studies that want them.
+  law: velocity_weakening
   radius: 0.010795                # a [m] = 0.10795 · c_l
   blades: 5                       # n_b [-]
-  mass: 0.014                     # m_b [kg] = 100 · c_ρ c_l³
-  inertia: 7.0e-7                 # J_b [kg·m²] = 0.5 · c_ρ c_l⁵
+  mass: 0.2                       # m_b [kg]: the steel end piece and its sensor (the similar 0.014 kg
+                                  # bit with 7e-7 kg·m² made the bit node needlessly stiff)
+  inertia: 2.0e-5                 # J_b [kg·m²]: the end piece
   initial_standoff: 0.0           # h_0 [m]: start on bottom
   stick_stiffness: 2.19           # k_b [N·m/rad] = 2e5 · c_F c_l
   rgd:
@@ -87,18 +92,18 @@ bit:
     static_friction: 0.8          # μ_sb [-], unchanged
     kinetic_friction: 0.5         # μ_kb [-], unchanged
     stribeck_speed: 2.8           # Ω_s [rad/s] = 1.0 / c_t
-    rock_stiffness: 5.48e+5       # k_r [N/m] = 5e8 · c_F / c_l
-    drillability: 4.57e-5         # K_d [m/(N·rev)] = 5e-8 · c_l / c_F
+    rock_stiffness: 2.0e+4        # k_r [N/m]: the loading system's spring (the rock-similar 5.48e5 is stiffer)
+    drillability: 0.0             # K_d [m/(N·rev)]: the plate is not drilled
 
 damping:
   mass_coefficient: 0.028         # Θ₁ [1/s] = 0.01 / c_t
   stiffness_coefficient: 7.14e-5  # Θ₂ [s] = 2e-4 · c_t
 
 solver:
-  time_step: 1.0e-4               # Δt [s]: 0.25-0.5 ms fail to converge within seconds (stiff, light bit)
+  time_step: 5.0e-4               # Δt [s]
   integrator: hht
   hht_alpha: -0.05
-  tolerance: 1.0e-6
+  tolerance: 1.0e-5
   max_iterations: 30
 
 output:

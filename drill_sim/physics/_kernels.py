@@ -41,7 +41,8 @@ P_VW_KR = 18  # rock stiffness [N/m]
 P_VW_KD = 19  # drillability [m/(N·rev)]
 P_BIT_LAW = 20  # 0 = RGD, 1 = velocity weakening
 P_WV = 21  # vertical weight W_v [N]
-P_COUNT = 22
+P_CB = 22  # bit stick damping [N·m·s/rad]
+P_COUNT = 23
 
 BIT_RGD = 0
 BIT_VW = 1
@@ -319,14 +320,16 @@ def element_forces(q, v, length, axial_stiffness, flow_force, spin_inertia, g, a
 
 
 @numba.njit(**NB)
-def wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, mu_s, mu_k, f_t0, stuck0, g, f_t, stuck,
-                normal):
+def wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, c_stick, mu_s, mu_k, f_t0, stuck0, g, f_t,
+                stuck, normal):
     """Borehole contact (eq 9, force toward the axis) and elasto-plastic wall friction.
 
     Friction opposes the contact point's slip s = (t·Δc + R_c Δθx, Δu) over the step, with t
     the circumferential direction. A stick spring k_t carries the friction while
     |F| ≤ μ_s F_n (stuck) or μ_k F_n (after slipping); beyond it the contact slides at μ_k F_n.
-    This return mapping sticks exactly, and re-sticks when the slip reverses.
+    This return mapping sticks exactly, and re-sticks when the slip reverses. A stuck contact
+    also carries the damping c_t·ṡ (critical for the node's torsion, see model.py), so that
+    the stick spring, a regularisation, does not ring; only the elastic part is history.
     """
     n_nodes = clearance.size
     for i in range(n_nodes):
@@ -351,19 +354,24 @@ def wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, mu_s, mu_k
         g[o + 2] += fn * nz
         slip_c = ty * (q[o + 1] - q0[o + 1]) + tz * (q[o + 2] - q0[o + 2]) + radius[i] * (q[o + 3] - q0[o + 3])
         slip_a = q[o] - q0[o]
-        trial_c = f_t0[i, 0] - k_stick[i] * slip_c
-        trial_a = f_t0[i, 1] - k_stick[i] * slip_a
+        rate_c = ty * v[o + 1] + tz * v[o + 2] + radius[i] * v[o + 3]
+        elastic_c = f_t0[i, 0] - k_stick[i] * slip_c
+        elastic_a = f_t0[i, 1] - k_stick[i] * slip_a
+        trial_c = elastic_c - c_stick[i] * rate_c
+        trial_a = elastic_a - c_stick[i] * v[o]
         size = math.sqrt(trial_c * trial_c + trial_a * trial_a)
         capacity = (mu_s if stuck0[i] else mu_k) * fn
         if size <= capacity:
             fc, fa = trial_c, trial_a
+            f_t[i, 0] = elastic_c
+            f_t[i, 1] = elastic_a
             stuck[i] = 1
         else:
             scale = mu_k * fn / size
             fc, fa = trial_c * scale, trial_a * scale
+            f_t[i, 0] = fc
+            f_t[i, 1] = fa
             stuck[i] = 0
-        f_t[i, 0] = fc
-        f_t[i, 1] = fa
         # friction acts on the pipe at the contact point: lateral along t, torque R_c F_c, axial
         g[o + 1] -= fc * ty
         g[o + 2] -= fc * tz
@@ -419,13 +427,14 @@ def bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit):
         forward = 0.5 * p[P_GAMMA] * a * weight * (p[P_VW_MUS] if bit0[B_STUCK] > 0.5 else mu)
         backward = forward
         d = p[P_VW_KD] * weight
-    trial = bit0[B_TORQUE] + p[P_KB] * dphi
+    elastic = bit0[B_TORQUE] + p[P_KB] * dphi
+    trial = elastic + p[P_CB] * omega  # the stick spring is critically damped (see pack_parameters)
     if trial > forward:
-        torque = forward
+        torque = elastic = forward
         stuck = 0.0
         regime = REGIME_CUTTING if d > p[P_DF] or p[P_BIT_LAW] != BIT_RGD else REGIME_SLIDING
     elif trial < -backward:
-        torque = -backward
+        torque = elastic = -backward
         stuck = 0.0
         regime = REGIME_SLIDING
     else:
@@ -434,7 +443,7 @@ def bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit):
         regime = REGIME_STICK
     g[u_dof] += weight
     g[t_dof] += torque
-    bit[B_TORQUE] = torque
+    bit[B_TORQUE] = elastic
     bit[B_STUCK] = stuck
     bit[B_REGIME] = regime
     bit[B_WOB] = weight
@@ -471,28 +480,28 @@ def drive_forces(v, dt, p, cmd, drive0, g, drive):
 
 @numba.njit(**NB)
 def nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance, radius,
-                    k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
+                    k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
                     f_t, stuck, normal, bit, drive, axial_force):
     """g = f_nl(q, v) - f_ext: every force but inertia and the linear K q + C v."""
     for i in range(g.size):
         g[i] = -constant_force[i]
     element_forces(q, v, length, axial_stiffness, flow_force, spin_inertia, g, axial_force)
-    wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, p[P_MU_S], p[P_MU_K], f_t0, stuck0, g, f_t,
-                stuck, normal)
+    wall_forces(q, v, q0, clearance, radius, k_wall, c_wall, k_stick, c_stick, p[P_MU_S], p[P_MU_K], f_t0, stuck0, g,
+                f_t, stuck, normal)
     bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit)
     drive_forces(v, dt, p, cmd, drive0, g, drive)
 
 
 @numba.njit(**NB)
 def net_force(q, v, q0, dt, position, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
-              spin_inertia, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0,
+              spin_inertia, clearance, radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0,
               drive0, hist_phi, hist_u, meta, g, f_t, stuck, normal, bit, drive, axial_force, work_a, work_b):
     """g(q, v) = K q + C v + f_nl(q, v) - f_ext: everything but inertia, for the given trial.
 
     K and C are in column layout of the DOF order ``position`` (see permuted_matvec_add).
     """
     nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance, radius,
-                    k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
+                    k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
                     f_t, stuck, normal, bit, drive, axial_force)
     permuted_matvec_add(stiffness, position, q, 1.0, g, work_a, work_b)
     permuted_matvec_add(damping, position, v, 1.0, g, work_a, work_b)
@@ -509,7 +518,7 @@ def net_force(q, v, q0, dt, position, stiffness, damping, constant_force, fixed,
 def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_diagonal, q, v, a, g_prev, mass, stiffness,
              damping,
              stiffness_damping, constant_force, fixed, length, axial_stiffness, flow_force, spin_inertia, clearance,
-             radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, q1,
+             radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, q1,
              v1, a1, g1, f_t, stuck, normal, bit, drive, axial_force, residual, linear, total, nonlin, work_a, work_b,
              force_scale):
     """One HHT-α step by modified Newton with the pre-factorised effective matrix S.
@@ -548,7 +557,7 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
     relative = 0.0
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, q, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance,
-                        radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u,
+                        radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u,
                         meta, nonlin, f_t, stuck, normal, bit, drive, axial_force)
         worst = 0.0
         for i in range(n):
@@ -582,7 +591,8 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
 
 
 @numba.njit(**NB)
-def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, bit_dof, p, cmd, depth_of_cut, c1, alpha, out):
+def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, depth_of_cut, c1, alpha,
+                     out):
     """Diagonal of the nonlinear tangent at ``q``: contact, stick springs, bit, drive loop.
 
     Added to the constant effective matrix when it is factorised; the modified Newton iteration
@@ -597,15 +607,15 @@ def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, bit_dof,
         if r > clearance[i]:
             out[o + 1] += scale * (k_wall[i] + c1 * c_wall[i])
             out[o + 2] += scale * (k_wall[i] + c1 * c_wall[i])
-            out[o] += scale * k_stick[i]
-            out[o + 3] += scale * k_stick[i] * radius[i] ** 2
+            out[o] += scale * (k_stick[i] + c1 * c_stick[i])
+            out[o + 3] += scale * (k_stick[i] + c1 * c_stick[i]) * radius[i] ** 2
     if p[P_BIT_LAW] == BIT_RGD:
         out[bit_dof] += scale * p[P_BLADES] * p[P_ZETA] * p[P_EPS] * p[P_RADIUS]
         if 0.0 < depth_of_cut < p[P_DF]:  # wear flats still building up: steep W_f(d)
             out[bit_dof] += scale * p[P_BLADES] * p[P_RADIUS] * p[P_ELL] * p[P_SIGMA] / p[P_DF]
     else:
         out[bit_dof] += scale * p[P_VW_KR]
-    out[bit_dof + 3] += scale * p[P_KB]
+    out[bit_dof + 3] += scale * (p[P_KB] + c1 * p[P_CB])
     if cmd[C_MODE] == 0.0:
         # T = K_p e + K_i (z + dt e), e = ω_cmd - ω₁, ∂ω₁/∂q₁ = c1
         out[3] += scale * (p[P_KP] + p[P_KI] * dt) * c1

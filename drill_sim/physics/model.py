@@ -32,6 +32,9 @@ Modelling choices made here, where the paper is silent or garbled (see MODEL-NOT
   the fluid damping above.
 * **Contact (eq 9).** Lumped at nodes with the tributary length, per-metre penalty stiffness,
   clearance (D_h - D_c)/2 where D_c is the stabiliser diameter or the larger adjacent pipe OD.
+  The stick springs of wall and bit friction are regularisations, not physics; each carries the
+  damping that makes it critical for the node's torsional inertia, so a contact captured with
+  some speed left settles instead of ringing (and breaking loose early).
 """
 
 from __future__ import annotations
@@ -73,6 +76,7 @@ class DrillstringModel:
     node_wall_stiffness: np.ndarray  # k_im·L_i [N/m]
     node_wall_damping: np.ndarray  # c_im·L_i [N·s/m]
     node_stick_stiffness: np.ndarray  # k_t·L_i [N/m]
+    node_stick_damping: np.ndarray  # c_t = 2 sqrt(k_t J_i)/R_c: critical for the node's torsion [N·s/m]
     fixed: np.ndarray  # bool per DOF: Dirichlet (held at 0)
     vertical_weight: float  # W_v [N]
     station_nodes: np.ndarray  # node index of each lateral sensor station
@@ -262,6 +266,8 @@ def build_model(config: Config) -> DrillstringModel:
         node_wall_stiffness=contact.wall_stiffness * tributary,
         node_wall_damping=contact.wall_damping * tributary,
         node_stick_stiffness=stick_per_length * tributary,
+        node_stick_damping=2.0 * np.sqrt(stick_per_length * tributary * mass[0, DOF["theta_x"] :: N_DOF])
+        / (0.5 * contact_diameter),
         fixed=fixed,
         vertical_weight=vertical_weight,
         station_nodes=station_nodes,

@@ -81,7 +81,8 @@ def solve_static(
         tangent = model.stiffness + model.geometric_stiffness(scratch.axial_force, q)
         diag = np.zeros(n)
         kern.tangent_diagonal(q, 1.0, model.node_clearance, model.node_contact_radius, model.node_wall_stiffness,
-                              zeros[: model.n_nodes], zeros[: model.n_nodes], model.bit_node * N_DOF, static_params,
+                              zeros[: model.n_nodes], zeros[: model.n_nodes], zeros[: model.n_nodes],
+                              model.bit_node * N_DOF, static_params,
                               np.array([1.0, 0, 0, 1.0]), 0.0, 0.0, 0.0, diag)
         diag[bit_u] = 0.0
         diag[model.dof(model.bit_node, "theta_x")] = 0.0
@@ -138,7 +139,7 @@ class _Scratch:
         kern.net_force(q, v, q, 1.0, self.identity, self.stiffness, self.no_damping, model.constant_force,
                        fixed, model.element_length, model.element_axial_stiffness, model.element_flow_force,
                        model.element_spin_inertia, model.node_clearance,
-                       model.node_contact_radius, model.node_wall_stiffness, np.zeros(nn), model.node_stick_stiffness,
+                       model.node_contact_radius, model.node_wall_stiffness, np.zeros(nn), model.node_stick_stiffness, np.zeros(nn),
                        model.bit_node * N_DOF, _rgd(params), cmd, np.zeros((nn, 2)), np.zeros(nn, dtype=np.int8),
                        np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT), self.hist_phi, self.hist_u, self.meta, self.g,
                        self.f_t, self.stuck, self.normal, self.bit, self.drive, self.axial_force, *self.work)

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from drill_sim.analysis import metrics
-from drill_sim.config import dump
+from drill_sim.config import DriveMode, dump
 from drill_sim.io import topics
 from drill_sim.io.recorder import BagRecorder
-from drill_sim.physics import _kernels as kern
+
 from drill_sim.stepping.outputs import Outputs
 from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
 from drill_sim.stepping.simulator import Simulator
@@ -183,9 +183,9 @@ def decimation(sim: Simulator) -> int:
 
 def _current_commands(sim: Simulator) -> dict[str, float]:
     """The commands in force in the simulator, keyed like :meth:`Schedule.commands_at`."""
-    commands = sim.state.commands
-    drive = (TORQUE, float(commands[kern.C_TORQUE])) if commands[kern.C_MODE] else (SPEED, float(commands[kern.C_SPEED]))
-    return {drive[0]: drive[1], HOOK_LOAD: float(sim.state.hook_load_cmd)}
+    commands = sim.commands()
+    drive = (TORQUE, commands.torque) if commands.mode is DriveMode.TORQUE else (SPEED, commands.speed)
+    return {drive[0]: drive[1], HOOK_LOAD: commands.hook_load_cmd}
 
 
 def _apply(sim: Simulator, channel: str, value: float) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -116,6 +117,8 @@ def pack_parameters(config: Config, model: DrillstringModel) -> np.ndarray:
         p[kern.P_BIT_LAW] = kern.BIT_VW
         p[kern.P_GAMMA] = rgd.geometry_number
     p[kern.P_WV] = model.vertical_weight
+    bit_inertia = model.mass[0, model.dof(model.bit_node, "theta_x")]
+    p[kern.P_CB] = 2.0 * math.sqrt(bit.stick_stiffness * bit_inertia)  # critical damping of the stuck bit
     return p
 
 
@@ -130,6 +133,14 @@ def rgd_depth_for_weight(config: Config, weight: float) -> float:
     if d >= rgd.contact_ramp_depth:
         return d
     return weight / (cut + flat / rgd.contact_ramp_depth)
+
+
+class Commands(NamedTuple):
+    mode: DriveMode
+    speed: float  # ω_cmd [rad/s] (used in speed mode)
+    torque: float  # motor torque command [N·m] (used in torque mode)
+    hook_load_cmd: float  # hook load setpoint [N]
+    hook_load: float  # hook load applied, after the rate limit [N]
 
 
 class Simulator:
@@ -212,7 +223,7 @@ class Simulator:
         return state
 
     def _rest_acceleration(self, state: SimState) -> np.ndarray:
-        """a₀ = -M⁻¹ g₀ (≈ 0 at equilibrium; what remains is the statics' round-off)."""
+        """a = -M⁻¹ g: the acceleration that the forces of ``state`` give (≈ 0 at equilibrium)."""
         from drill_sim.stepping.banded import reference_solve
 
         mass = self.model.mass.copy()
@@ -236,8 +247,8 @@ class Simulator:
         m = self.model
         diag = np.zeros(m.n_dof)
         kern.tangent_diagonal(q, level.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
-                              m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params,
-                              self.state.commands, depth_of_cut, level.c1, self.alpha, diag)
+                              m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, m.bit_node * N_DOF,
+                              self.params, self.state.commands, depth_of_cut, level.c1, self.alpha, diag)
         matrix = level.base_matrix.copy()
         matrix[0, self._position] += diag
         _pin(matrix, self._fixed_decoupled)
@@ -251,7 +262,7 @@ class Simulator:
         kern.net_force(q, v, state.q, self.dt, self._position, self._stiffness, self._damping, m.constant_force, m.fixed,
                        m.element_length, m.element_axial_stiffness, m.element_flow_force,
                        m.element_spin_inertia, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
-                       m.node_wall_damping, m.node_stick_stiffness, m.bit_node * N_DOF, self.params, state.commands,
+                       m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, m.bit_node * N_DOF, self.params, state.commands,
                        state.wall_force, state.wall_stuck, state.bit, state.drive, state.hist_phi, state.hist_u,
                        state.hist_meta, out.g, out.wall_force, out.wall_stuck, out.normal, out.bit, out.drive,
                        out.axial_force, *self._work)
@@ -278,6 +289,29 @@ class Simulator:
     @property
     def time(self) -> float:
         return self.state.time
+
+    def commands(self) -> Commands:
+        """The commands in force (what the next step will use)."""
+        c = self.state.commands
+        mode = DriveMode.TORQUE if c[kern.C_MODE] else DriveMode.SPEED
+        return Commands(mode, float(c[kern.C_SPEED]), float(c[kern.C_TORQUE]), self.state.hook_load_cmd,
+                        float(c[kern.C_HOOK]))
+
+    def impose(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
+        """Replace displacements and/or velocities (node-major DOF vectors) and restart from them.
+
+        For tests and restarts: the HHT history force and the acceleration are recomputed so the
+        next step starts consistently; fixed DOFs stay at zero.
+        """
+        s = self.state
+        if q is not None:
+            s.q[:] = np.where(self.model.fixed, 0.0, q)
+        if v is not None:
+            s.v[:] = np.where(self.model.fixed, 0.0, v)
+        self._net_force(s, s.q, s.v, self._trial)
+        s.g[:] = self._trial.g
+        s.a[:] = self._rest_acceleration(s)
+        self._factorise(self._stepping(0), s.q, s.bit[kern.B_DOC])
 
     def reset(self) -> None:
         """Back to the initial static equilibrium and initial commands."""
@@ -331,8 +365,8 @@ class Simulator:
             level.stiffness_damping, m.constant_force, m.fixed, m.element_length,
             m.element_axial_stiffness, m.element_flow_force, m.element_spin_inertia,
             m.node_clearance, m.node_contact_radius, m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness,
-            m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.bit, s.drive, s.hist_phi,
-            s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.bit, t.drive,
+            m.node_stick_damping, m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.bit,
+            s.drive, s.hist_phi, s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.bit, t.drive,
             t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale)
 
     def _commit(self) -> None:
