@@ -54,7 +54,7 @@ def timoshenko_pinned_pinned(section: Section, length: float, n: int) -> float:
     m, rho_i = section.mass_per_length, section.rotary_inertia_per_length
     # a ω⁴ + b ω² + c = 0
     a = -m * rho_i
-    b = kga * rho_i + m * (ei * k**2 + kga)
+    b = kga * k**2 * rho_i + m * (ei * k**2 + kga)
     c = kga * k**2 * (-ei * k**2 - kga) + (kga * k) ** 2
     omega2 = (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
     return math.sqrt(omega2) / (2 * math.pi)

@@ -3,13 +3,13 @@
 These runs are the slowest tests (about 1.5 min together); each run is made once per session.
 
 Trend (paper §3.1, Fig. 7): the peak bit speed over the drive speed falls as the drive speed
-rises (paper: 4.0 at 35.7 rpm, 2.43 at 89.3 rpm). Here, on the default rig: ~4 at 3 rad/s
+rises (paper: 4.0 at 35.7 rpm, 2.43 at 89.3 rpm). Here, on the default rig: 3.7 at 3 rad/s
 (29 rpm, irregular stick-slip, as the paper also finds at low speed) and ~2.4 at 9 rad/s
 (86 rpm, a regular limit cycle).
 
 Convergence: on the regular cycle at 9 rad/s, halving the time step and halving the element
 length each change the stick-slip period by less than 1 % and the peak bit speed by less than
-2 % (observed: below 0.5 % and 1 %).
+2 % (observed: period 0.01 % and 0.05 %, peak 0.2 % and 0.4 %).
 """
 
 from __future__ import annotations

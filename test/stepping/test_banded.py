@@ -1,0 +1,71 @@
+"""The numba band kernels against LAPACK (their slow, clear twin) and a dense solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from drill_sim import config
+from drill_sim.physics import _kernels as kern
+from drill_sim.stepping import banded
+from drill_sim.stepping.simulator import Simulator
+
+
+def random_spd_band(n: int, bw: int, seed: int = 1) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    ab = rng.uniform(-1.0, 1.0, (bw + 1, n))
+    ab[0] = 2.0 * (bw + 1) + rng.uniform(0.0, 1.0, n)  # diagonally dominant: SPD
+    return ab
+
+
+@pytest.mark.parametrize("bw", [3, 11])
+def test_band_cholesky_and_solve_match_lapack(bw: int) -> None:
+    ab = random_spd_band(200, bw)
+    rows = np.empty((200, bw + 1))
+    assert kern.band_cholesky(ab, rows)
+    rhs = np.random.default_rng(2).normal(size=200)
+    x = rhs.copy()
+    kern.band_cholesky_solve(rows, x)
+    np.testing.assert_allclose(x, banded.reference_solve(ab, rhs), rtol=1e-12, atol=1e-14)
+    lapack = np.empty_like(rows)
+    kern.band_rows_from_lapack(scipy.linalg.cholesky_banded(ab, lower=True), lapack)
+    np.testing.assert_allclose(lapack, rows, rtol=1e-12)
+
+
+def test_band_product_matches_dense() -> None:
+    ab = random_spd_band(50, 11)
+    x = np.random.default_rng(3).normal(size=50)
+    out = np.zeros(50)
+    kern.band_matvec_add(kern.band_columns(ab), x, 2.0, out)
+    np.testing.assert_allclose(out, 2.0 * banded.to_dense(ab) @ x, rtol=1e-12)
+
+
+def test_cholesky_refuses_an_indefinite_matrix() -> None:
+    ab = random_spd_band(20, 3)
+    ab[0, 7] = -50.0
+    assert not kern.band_cholesky(ab, np.empty((20, 4)))
+
+
+def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_solve() -> None:
+    cfg = config.load(None, ["sections=[{length: 100, outer_diameter: 0.127, inner_diameter: 0.076}]"])
+    sim = Simulator(cfg)
+    level = sim._stepping(0)
+    m = sim.model
+    dense = banded.to_dense(level.c0 * m.mass + (1 + sim.alpha) * (m.stiffness + level.c1 * m.damping))
+    dense[np.diag_indices_from(dense)] += level.factor_diagonal
+    free = ~m.fixed
+    rhs = np.random.default_rng(4).normal(size=m.n_dof) * free
+    x = rhs.copy()
+    kern.permuted_cholesky_solve(level.factor, sim._position, x, np.zeros(m.n_dof))
+    expected = np.zeros(m.n_dof)
+    expected[free] = np.linalg.solve(dense[np.ix_(free, free)], rhs[free])
+    np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-18)
+
+
+def test_decoupling_refuses_a_matrix_that_couples_dof_kinds() -> None:
+    ab = banded.empty_band(12)
+    ab[0] = 1.0
+    ab[1, 0] = 0.5  # couples u and v of node 0
+    with pytest.raises(ValueError, match="couples"):
+        banded.to_decoupled(ab, banded.decoupled_order(2))
