@@ -402,6 +402,39 @@ def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] 
     return from_mapping(data, source)
 
 
+def with_overrides(config: Config, overrides: list[str] | tuple[str, ...] | dict[str, Any]) -> Config:
+    """``config`` with ``key=value`` overrides (or a {dotted key: value} mapping) applied and validated."""
+    if isinstance(overrides, dict):
+        overrides = [f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}" for key, value in overrides.items()]
+        overrides = [item.removesuffix("\n...") for item in overrides]
+    return from_mapping(apply_overrides(config.model_dump(mode="json"), list(overrides)), "parameter update")
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(data, dict):
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    if isinstance(data, list):
+        out = {}
+        for index, value in enumerate(data):
+            out.update(_flatten(value, f"{prefix}{index}."))
+        return out
+    return {prefix[:-1]: data}
+
+
+def flat(config: Config) -> dict[str, Any]:
+    """Every leaf value by its dotted key (``sections.0.length``), as plain data."""
+    return _flatten(config.model_dump(mode="json"))
+
+
+def changed_keys(old: Config, new: Config) -> list[str]:
+    """Dotted keys whose values differ between two configs."""
+    a, b = flat(old), flat(new)
+    return sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+
+
 def dump(config: Config) -> str:
     """The fully resolved config as YAML (recorded with every run)."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)

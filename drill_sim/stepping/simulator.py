@@ -20,8 +20,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drill_sim.config import BitLaw, Config, DriveMode, Integrator
-from drill_sim.errors import CommandError, SolverError
+from drill_sim.config import BitLaw, Config, DriveMode, Integrator, changed_keys, with_overrides
+from drill_sim.errors import CommandError, ConfigError, SolverError
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics.statics import Equilibrium, _pin, solve_static
@@ -31,6 +31,19 @@ from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
 HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
 FAST_ITERATIONS = 8  # modified-Newton iterations before the effective matrix is refactorised
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
+RUNTIME_KEYS = (  # config keys that change in the field and so may change mid-run (Simulator.retune)
+    "bit.rgd.",
+    "bit.velocity_weakening.",
+    "contact.static_friction",
+    "contact.kinetic_friction",
+    "mud.",
+    "top_drive.speed_kp",
+    "top_drive.speed_ki",
+    "top_drive.max_torque",
+    "top_drive.max_speed",
+    "top_drive.hook_load_rate",
+    "output.stick_speed",
+)
 
 
 @dataclass
@@ -148,34 +161,39 @@ class Simulator:
 
     def __init__(self, config: Config) -> None:
         self.config = config
-        self.model = build_model(config)
-        self.params = pack_parameters(config, self.model)
         solver = config.solver
         self.dt = solver.time_step
         self.alpha = solver.hht_alpha if solver.integrator is Integrator.HHT else 0.0
         self.beta = (1.0 - self.alpha) ** 2 / 4.0
         self.gamma = 0.5 - self.alpha
-        m = self.model
-        self._position = banded.decoupled_order(m.n_nodes)
-        decoupled = lambda ab: banded.to_decoupled(ab, self._position)  # noqa: E731
-        self._decoupled = decoupled
-        self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
-        self._mass = kern.band_columns(decoupled(m.mass))
-        self._stiffness = kern.band_columns(decoupled(m.stiffness))
-        self._damping = kern.band_columns(decoupled(m.damping))
-        self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
-        self._levels: list[_Stepping] = []
+        self._setup_model(config)
         self.equilibrium = self._equilibrium()
         self._initial = self._initial_state(self.equilibrium)
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
                                float(self.model.node_buoyed_weight.max()), 1e-6)
         self.state = self._initial.copy()
-        self._trial = self._new_trial()
         self._factorise(self._stepping(0), self.state.q, self.state.bit[kern.B_DOC])
         self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
-        bit = self.model.bit_node * N_DOF
+        self._initial_stale = False
+
+    def _setup_model(self, config: Config) -> None:
+        """Everything derived from the config's model part: mesh, matrices, kernel parameters."""
+        m = self.model = build_model(config)
+        self.params = pack_parameters(config, m)
+        self._position = banded.decoupled_order(m.n_nodes)
+        self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
+        self._mass = kern.band_columns(self._decoupled(m.mass))
+        self._stiffness = kern.band_columns(self._decoupled(m.stiffness))
+        self._damping = kern.band_columns(self._decoupled(m.damping))
+        self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
+        self._levels: list[_Stepping] = []
+        self._trial = self._new_trial()
+        bit = m.bit_node * N_DOF
         self._bit_u, self._bit_theta = bit + DOF["u"], bit + DOF["theta_x"]
         self._surface_step = 2.0 * math.pi / config.bit.blades / 512.0
+
+    def _decoupled(self, ab: np.ndarray) -> np.ndarray:
+        return banded.to_decoupled(ab, self._position)
 
     # ------------------------------------------------------------------ set-up
 
@@ -313,8 +331,45 @@ class Simulator:
         s.a[:] = self._rest_acceleration(s)
         self._factorise(self._stepping(0), s.q, s.bit[kern.B_DOC])
 
+    def retune(self, overrides: list[str] | tuple[str, ...] | dict[str, object]) -> Config:
+        """Change parameters that change in the field, mid-run; returns the new config.
+
+        Allowed: the formation (``bit.rgd.*``, ``bit.velocity_weakening.*``), wall friction,
+        the mud (``mud.*``), the drive's tuning and limits, and ``output.stick_speed``. Anything
+        else (mesh, pipe, well, solver) is refused with :class:`ConfigError` and nothing changes;
+        so is an invalid value. The state carries on; a mud change rebuilds the matrices (the
+        mesh stays) and takes effect as a load change, as it would on the rig.
+        """
+        new = with_overrides(self.config, overrides)
+        changed = changed_keys(self.config, new)
+        frozen = [key for key in changed if not key.startswith(RUNTIME_KEYS)]
+        if frozen:
+            raise ConfigError(f"{frozen[0]}: cannot change during a run; set it at start (--set)")
+        if not changed:
+            return self.config
+        self.config = new
+        if any(key.startswith("mud.") for key in changed):
+            state = self.state
+            self._setup_model(new)
+            self._initial_stale = True
+            self.state = state
+        else:
+            self.params = pack_parameters(new, self.model)
+            del self._levels[1:]
+        s = self.state
+        self._net_force(s, s.q, s.v, self._trial)  # the HHT history term under the new parameters
+        s.g[:] = self._trial.g
+        self._factorise(self._stepping(0), s.q, s.bit[kern.B_DOC])
+        return new
+
     def reset(self) -> None:
-        """Back to the initial static equilibrium and initial commands."""
+        """Back to the initial static equilibrium and initial commands (of the current config)."""
+        if self._initial_stale:
+            self.equilibrium = self._equilibrium()
+            self._initial = self._initial_state(self.equilibrium)
+            self._factorise(self._stepping(0), self._initial.q, self._initial.bit[kern.B_DOC])
+            self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
+            self._initial_stale = False
         self.state = self._initial.copy()
         del self._levels[1:]
         self._levels[0].factor, self._levels[0].factor_diagonal = (f.copy() for f in self._initial_factor)

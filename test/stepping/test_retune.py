@@ -1,0 +1,53 @@
+"""Parameters that change in the field change mid-run; others are refused and change nothing."""
+
+from __future__ import annotations
+
+import pytest
+
+from drill_sim import config
+from drill_sim.errors import ConfigError
+from drill_sim.stepping.simulator import Simulator
+
+SHORT = ["sections.0.length=200"]
+
+
+@pytest.fixture
+def sim() -> Simulator:
+    return Simulator(config.load(None, [*SHORT, "top_drive.initial_speed_cmd=6"]))
+
+
+def test_harder_rock_raises_the_torque_on_bit(sim: Simulator) -> None:
+    sim.advance(3.0)
+    before = sim.outputs().tob
+    sim.retune({"bit.rgd.intrinsic_specific_energy": 160e6})
+    sim.advance(0.5)
+    assert sim.config.bit.rgd.intrinsic_specific_energy == 160e6
+    assert sim.outputs().tob > 1.2 * before
+
+
+def test_heavier_mud_rebuilds_the_model_and_keeps_the_state(sim: Simulator) -> None:
+    sim.advance(1.0)
+    time, weight = sim.time, sim.model.node_buoyed_weight.sum()
+    sim.retune(["mud.density=1500"])
+    assert sim.time == time
+    assert sim.model.node_buoyed_weight.sum() < weight  # more buoyancy
+    sim.advance(0.5)
+    sim.reset()  # the initial equilibrium now under the new mud
+    assert sim.time == 0.0 and sim.config.mud.density == 1500
+
+
+@pytest.mark.parametrize(
+    ("update", "message"),
+    [
+        (["mesh.max_element_length=5"], r"mesh\.max_element_length: cannot change during a run"),
+        (["contact.kinetic_friction=-1"], r"contact\.kinetic_friction: Input should be greater than or equal to 0"),
+        (["contact.static_friction=0.1"], r"static_friction 0\.1 must be >= kinetic_friction"),
+        (["bit.rgd.nonsense=1"], r"bit\.rgd\.nonsense: unknown key"),
+    ],
+)
+def test_bad_updates_are_refused_and_change_nothing(sim: Simulator, update: list[str], message: str) -> None:
+    before = sim.config
+    with pytest.raises(ConfigError, match=message):
+        sim.retune(update)
+    assert sim.config is before
+    sim.advance(0.1)
