@@ -619,3 +619,65 @@ def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick,
     if cmd[C_MODE] == 0.0:
         # T = K_p e + K_i (z + dt e), e = ω_cmd - ω₁, ∂ω₁/∂q₁ = c1
         out[3] += scale * (p[P_KP] + p[P_KI] * dt) * c1
+
+
+@numba.njit(**NB)
+def commit_step(p, surface_step, bit_dof, q, v, a, g, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi, hist_u,
+                meta, q1, v1, a1, g1, f_t, stuck, normal, axial_force, bit, drive):
+    """Make a converged trial the committed state, and carve the rock surface the bit left.
+
+    The surface at the bit's angle is the deeper of where the bit is and where the previous
+    blade left it (so off-bottom rotation cuts nothing); the velocity-weakening law instead
+    advances its rock face by the drillability per turn.
+    """
+    previous_angle = q[bit_dof + 3]
+    q[:] = q1
+    v[:] = v1
+    a[:] = a1
+    g[:] = g1
+    f_t0[:, :] = f_t
+    stuck0[:] = stuck
+    normal0[:] = normal
+    axial0[:] = axial_force
+    drive0[:] = drive
+    pre_slope, rock = bit0[B_PRE_SLOPE], bit0[B_ROCK]
+    bit0[:] = bit
+    bit0[B_PRE_SLOPE] = pre_slope
+    angle, position = q[bit_dof + 3], q[bit_dof]
+    if p[P_BIT_LAW] == BIT_RGD:
+        behind = angle - 2.0 * math.pi / p[P_BLADES]
+        carved = max(position, surface_at(behind, hist_phi, hist_u, meta, pre_slope))
+        surface_push(angle, carved, hist_phi, hist_u, meta, surface_step)
+        bit0[B_ROCK] = rock
+    else:
+        bit0[B_ROCK] = rock + p[P_VW_KD] * bit0[B_WOB] * max(angle - previous_angle, 0.0) / (2.0 * math.pi)
+
+
+@numba.njit(**NB)
+def advance_steps(n_steps, hook_target, hook_rate_step, surface_step, dt, alpha, beta, gamma, tol, max_iter, position,
+                  factor, factor_diagonal, q, v, a, g_prev, mass, stiffness, damping, stiffness_damping, constant_force,
+                  fixed, length, axial_stiffness, flow_force, spin_inertia, clearance, radius, k_wall, c_wall,
+                  k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi, hist_u,
+                  meta, q1, v1, a1, g1, f_t, stuck, normal, bit, drive, axial_force, residual, linear, total, nonlin,
+                  work_a, work_b, force_scale):
+    """Up to ``n_steps`` full steps with the current factor, stopping before the first that stalls.
+
+    The common case of :meth:`Simulator.advance` without a Python round trip per step. Returns
+    the number of steps committed; the caller takes a stalled step through the slow path
+    (refactorisation, then step halving).
+    """
+    for k in range(n_steps):
+        hook = cmd[C_HOOK]
+        cmd[C_HOOK] = hook + min(max(hook_target - hook, -hook_rate_step), hook_rate_step)
+        iterations, _ = hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_diagonal, q, v, a,
+                                 g_prev, mass, stiffness, damping, stiffness_damping, constant_force, fixed, length,
+                                 axial_stiffness, flow_force, spin_inertia, clearance, radius, k_wall, c_wall, k_stick,
+                                 c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, q1, v1,
+                                 a1, g1, f_t, stuck, normal, bit, drive, axial_force, residual, linear, total, nonlin,
+                                 work_a, work_b, force_scale)
+        if iterations > max_iter:
+            cmd[C_HOOK] = hook
+            return k
+        commit_step(p, surface_step, bit_dof, q, v, a, g_prev, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi,
+                    hist_u, meta, q1, v1, a1, g1, f_t, stuck, normal, axial_force, bit, drive)
+    return n_steps

@@ -426,34 +426,38 @@ class Simulator:
 
     def _commit(self) -> None:
         s, t = self.state, self._trial
-        previous_angle = s.q[self._bit_theta]
-        s.q, t.q = t.q, s.q
-        s.v, t.v = t.v, s.v
-        s.a, t.a = t.a, s.a
-        s.g, t.g = t.g, s.g
-        s.wall_force, t.wall_force = t.wall_force, s.wall_force
-        s.wall_stuck, t.wall_stuck = t.wall_stuck, s.wall_stuck
-        s.normal, t.normal = t.normal, s.normal
-        s.axial_force, t.axial_force = t.axial_force, s.axial_force
-        s.drive[:] = t.drive
-        pre_slope, rock = s.bit[kern.B_PRE_SLOPE], s.bit[kern.B_ROCK]
-        s.bit[:] = t.bit
-        s.bit[kern.B_PRE_SLOPE] = pre_slope
-        angle, position = s.q[self._bit_theta], s.q[self._bit_u]
-        if self.params[kern.P_BIT_LAW] == kern.BIT_RGD:
-            behind = angle - 2.0 * math.pi / self.config.bit.blades
-            carved = max(position, kern.surface_at(behind, s.hist_phi, s.hist_u, s.hist_meta, pre_slope))
-            kern.surface_push(angle, carved, s.hist_phi, s.hist_u, s.hist_meta, self._surface_step)
-            s.bit[kern.B_ROCK] = rock
-        else:
-            turned = max(angle - previous_angle, 0.0)
-            s.bit[kern.B_ROCK] = rock + self.params[kern.P_VW_KD] * s.bit[kern.B_WOB] * turned / (2.0 * math.pi)
+        kern.commit_step(self.params, self._surface_step, self.model.bit_node * N_DOF, s.q, s.v, s.a, s.g,
+                         s.wall_force, s.wall_stuck, s.normal, s.axial_force, s.bit, s.drive, s.hist_phi, s.hist_u,
+                         s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.axial_force, t.bit,
+                         t.drive)
 
     def advance(self, duration: float) -> None:
-        """Step until ``duration`` more simulated seconds have passed (whole steps)."""
-        target = self.state.steps + int(round(duration / self.dt))
-        while self.state.steps < target:
-            self.step()
+        """Step until ``duration`` more simulated seconds have passed (whole steps).
+
+        Runs of ordinary steps go through one numba call; a step that stalls takes the slow
+        path of :meth:`step`. The result is identical to calling :meth:`step` repeatedly.
+        """
+        s = self.state
+        target = s.steps + int(round(duration / self.dt))
+        while s.steps < target:
+            s.steps += self._fast_steps(target - s.steps)
+            s.time = s.steps * self.dt
+            if s.steps < target:
+                self.step()
+
+    def _fast_steps(self, count: int) -> int:
+        s, t, m = self.state, self._trial, self.model
+        level = self._stepping(0)
+        return kern.advance_steps(
+            count, s.hook_load_cmd, self.config.top_drive.hook_load_rate * self.dt, self._surface_step, level.dt,
+            self.alpha, self.beta, self.gamma, self.config.solver.tolerance, FAST_ITERATIONS, self._position,
+            level.factor, level.factor_diagonal, s.q, s.v, s.a, s.g, self._mass, self._stiffness, self._damping,
+            level.stiffness_damping, m.constant_force, m.fixed, m.element_length, m.element_axial_stiffness,
+            m.element_flow_force, m.element_spin_inertia, m.node_clearance, m.node_contact_radius,
+            m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping,
+            m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.normal, s.axial_force, s.bit,
+            s.drive, s.hist_phi, s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal,
+            t.bit, t.drive, t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale)
 
     # ------------------------------------------------------------------ outputs
 

@@ -69,3 +69,16 @@ def test_decoupling_refuses_a_matrix_that_couples_dof_kinds() -> None:
     ab[1, 0] = 0.5  # couples u and v of node 0
     with pytest.raises(ValueError, match="couples"):
         banded.to_decoupled(ab, banded.decoupled_order(2))
+
+
+def test_advance_equals_repeated_steps() -> None:
+    """The numba multi-step path and the Python step path are the same integrator."""
+    cfg = config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"])
+    fast, slow = Simulator(cfg), Simulator(cfg)
+    fast.advance(1.5)
+    for _ in range(1500):
+        slow.step()
+    assert fast.state.steps == slow.state.steps == 1500
+    np.testing.assert_array_equal(fast.state.q, slow.state.q)
+    np.testing.assert_array_equal(fast.state.v, slow.state.v)
+    np.testing.assert_array_equal(fast.state.bit, slow.state.bit)

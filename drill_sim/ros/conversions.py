@@ -1,0 +1,110 @@
+"""Outputs → rclpy messages (the live counterpart of :mod:`drill_sim.io.messages`).
+
+:mod:`drill_sim.io.messages` builds *rosbags* message objects for the recorder; a publisher
+needs the *rosidl-generated* classes instead, so the same field mapping is repeated here for
+those classes (same names, same conventions: ``bit/wrench`` is frame ``bit`` with
+``force.z = wob`` and ``torque.z = tob``, header stamps are simulated time).
+
+``drill_sim_msgs`` (DrillState, LateralState, Step) is a separately built interface package;
+:func:`custom_messages` returns ``None`` when it is not importable so that the node can still
+run with the stock-type topics only.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Header, String
+
+from drill_sim.io import topics as t
+from drill_sim.io.messages import seconds_to_ns
+from drill_sim.stepping.outputs import Outputs
+
+
+def custom_messages() -> tuple[ModuleType, ModuleType] | None:
+    """``(drill_sim_msgs.msg, drill_sim_msgs.srv)`` or ``None`` if the package is not built."""
+    try:
+        import drill_sim_msgs.msg as msg
+        import drill_sim_msgs.srv as srv
+    except ImportError:
+        return None
+    return msg, srv
+
+
+def stamp(time_s: float) -> Time:
+    """Simulated seconds as ``builtin_interfaces/Time`` (integer ns, as the bag stores it)."""
+    sec, nanosec = divmod(seconds_to_ns(time_s), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def header(time_s: float, frame_id: str = "") -> Header:
+    return Header(stamp=stamp(time_s), frame_id=frame_id)
+
+
+def float64(value: float) -> Float64:
+    return Float64(data=float(value))
+
+
+def string(text: str) -> String:
+    return String(data=text)
+
+
+def clock(time_s: float) -> Clock:
+    return Clock(clock=stamp(time_s))
+
+
+def wrench(out: Outputs) -> WrenchStamped:
+    """The bit's wrench on the rock (convention in :mod:`drill_sim.io.topics`)."""
+    return WrenchStamped(
+        header=header(out.time, t.WRENCH_FRAME_ID),
+        wrench=Wrench(force=Vector3(x=0.0, y=0.0, z=float(out.wob)),
+                      torque=Vector3(x=0.0, y=0.0, z=float(out.tob))),
+    )
+
+
+def drill_state(msg: ModuleType, out: Outputs) -> Any:
+    """``drill_sim_msgs/DrillState`` from the sample; ``msg`` is ``drill_sim_msgs.msg``."""
+    return msg.DrillState(
+        header=header(out.time),
+        bit_speed=float(out.bit_speed),
+        bit_rpm=float(out.bit_rpm),
+        wob=float(out.wob),
+        tob=float(out.tob),
+        surface_torque=float(out.surface_torque),
+        top_drive_speed=float(out.top_drive_speed),
+        top_drive_speed_cmd=float(out.top_drive_speed_cmd),
+        motor_torque=float(out.motor_torque),
+        hook_load=float(out.hook_load),
+        depth_of_cut=float(out.depth_of_cut),
+        rop=float(out.rop),
+        bit_depth=float(out.bit_depth),
+        regime=int(out.regime),
+        stuck=bool(out.stuck),
+    )
+
+
+def lateral_state(msg: ModuleType, out: Outputs) -> Any:
+    """``drill_sim_msgs/LateralState``: one ``LateralStation`` per sensor station."""
+    lat = out.lateral
+    stations = [
+        msg.LateralStation(axial_position=float(x), y=float(y), z=float(z), radial=float(r), contact_force=float(f))
+        for x, y, z, r, f in zip(lat.axial_position, lat.y, lat.z, lat.radial, lat.contact_force, strict=True)
+    ]
+    return msg.LateralState(header=header(out.time), stations=stations)
+
+
+def scalar_messages(out: Outputs) -> dict[str, Any]:
+    """The stock-type output messages of one sample, keyed by relative topic name."""
+    return {
+        t.BIT_RPM.name: float64(out.bit_rpm),
+        t.BIT_WOB.name: float64(out.wob),
+        t.BIT_TOB.name: float64(out.tob),
+        t.TOP_DRIVE_SPEED.name: float64(out.top_drive_speed),
+        t.TOP_DRIVE_TORQUE.name: float64(out.motor_torque),
+        t.HOOK_LOAD.name: float64(out.hook_load),
+        t.BIT_WRENCH.name: wrench(out),
+    }

@@ -1,0 +1,64 @@
+"""Command watchdog: what the rig does when its controller goes silent.
+
+Measured on the *simulated* clock, so fast and lockstep runs behave the same on every run
+and a controller on ``use_sim_time`` sees the timeout it configured. Armed by the first
+command received (a node nobody commands keeps its initial commands); re-armed by every
+valid command. ``hold`` keeps the last commands in force (only reported); ``ramp_down``
+ramps the speed command to 0 at ``ramp_rate`` (from torque mode it switches to speed mode at
+the current top-drive speed first, so the drive decelerates under its speed loop).
+"""
+
+from __future__ import annotations
+
+from drill_sim.config import DriveMode
+from drill_sim.ros.settings import WatchdogAction
+from drill_sim.stepping.simulator import Simulator
+
+
+class Watchdog:
+    def __init__(self, timeout: float, action: WatchdogAction, ramp_rate: float) -> None:
+        self.timeout = timeout
+        self.action = action
+        self.ramp_rate = ramp_rate
+        self._last_command: float | None = None
+        self.tripped = False
+        self.trips = 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.timeout > 0
+
+    def feed(self, time: float) -> None:
+        """A valid command arrived at simulated ``time``."""
+        self._last_command = time
+        self.tripped = False
+
+    def rebase(self, offset: float) -> None:
+        """The simulator was reset: keep the silence measured on the node clock."""
+        if self._last_command is not None:
+            self._last_command -= offset
+
+    def update(self, sim: Simulator, time: float, elapsed: float) -> bool:
+        """Call once per period of ``elapsed`` s ending at ``time``; True when it trips now."""
+        if not self.enabled or self._last_command is None:
+            return False
+        newly = False
+        if not self.tripped and time - self._last_command > self.timeout:
+            self.tripped, newly = True, True
+            self.trips += 1
+            if self.action is WatchdogAction.RAMP_DOWN and sim.commands().mode is DriveMode.TORQUE:
+                speed = sim.outputs().top_drive_speed
+                sim.set_speed_command(min(max(speed, 0.0), sim.config.top_drive.max_speed))
+        if self.tripped and self.action is WatchdogAction.RAMP_DOWN:
+            speed = sim.commands().speed
+            if speed > 0:
+                sim.set_speed_command(max(0.0, speed - self.ramp_rate * elapsed))
+        return newly
+
+    @property
+    def state(self) -> str:
+        if not self.enabled:
+            return "off"
+        if self._last_command is None:
+            return "waiting for the first command"
+        return f"TRIPPED ({self.action.value})" if self.tripped else "ok"
