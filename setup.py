@@ -52,6 +52,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
         (f"share/{PACKAGE}/msg_defs/msg", sorted(glob("msg_defs/msg/*.msg"))),
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     install_requires=[
         "numpy",
@@ -64,6 +65,7 @@ setup(
         "tqdm",
         "ros-rclpy[fastrtps]",
         "ros-std-msgs",
+        "ros-std-srvs",  # std_srvs/srv/Trigger (~/reset)
         "ros-geometry-msgs",
         "ros-diagnostic-msgs",
         "ros-rosgraph-msgs",

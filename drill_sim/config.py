@@ -213,7 +213,9 @@ class Integrator(str, Enum):
 
 
 class Solver(_Model):
-    time_step: float = param(1e-3, "s", "Δt", "integration time step", gt=0, le=0.05)
+    time_step: float = param(
+        2e-3, "s", "Δt", "integration time step (the default passes the convergence tests)", gt=0, le=0.05
+    )
     integrator: Integrator = param(Integrator.HHT, "-", "-", "implicit scheme: hht or newmark")
     hht_alpha: float = param(-0.05, "-", "α", "HHT parameter in [-1/3, 0]; 0 is Newmark average acceleration", ge=-1 / 3, le=0)
     tolerance: float = param(

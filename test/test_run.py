@@ -106,15 +106,15 @@ def test_sigint_stops_cleanly_and_restores_handlers(config: Config, tmp_path: Pa
 
 def test_solver_error_closes_the_recording(config: Config, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     sim = Simulator(config)
-    step = sim.step
+    advance = sim.advance
 
-    def failing_step() -> None:
-        if sim.state.steps == 250:
+    def failing_advance(duration: float) -> None:
+        if sim.time >= 0.25 - 1e-9:
             raise SolverError(sim.time + sim.dt, 30, 0.5)
-        step()
+        advance(duration)
 
-    monkeypatch.setattr(sim, "step", failing_step)
-    with pytest.raises(SolverError, match="t = 0.251000 s"):
+    monkeypatch.setattr(sim, "advance", failing_advance)
+    with pytest.raises(SolverError, match="t = 0.252000 s"):
         run_headless(sim, 1.0, recorder=BagRecorder(tmp_path / "fail.mcap"), progress=False)
     state = read_bag(tmp_path / "fail.mcap")["drill/state"]
     assert len(state) == 26 and state.time[-1] == pytest.approx(0.25)

@@ -136,3 +136,16 @@ def test_limits_of_the_rig_are_checked_before_a_run() -> None:
     strong = Schedule.from_entries([{"time": 0, "top_drive_torque": -1e6}])
     with pytest.raises(ScheduleError, match=r"commands\[0\]\.top_drive_torque: -1e\+06 N·m exceeds"):
         strong.check_against(config)
+
+
+def test_steady_tells_when_a_run_may_step_through_in_one_go() -> None:
+    schedule = Schedule.from_entries([
+        {"time": 0.0, "top_drive_speed": 3.0},
+        {"time": 10.0, "top_drive_speed": 6.0, "ramp": True},
+        {"time": 20.0, "hook_load": 900e3},
+    ])
+    assert not schedule.steady(0.0, 1.0)  # ramping toward the 10 s entry
+    assert schedule.steady(10.0, 19.9)
+    assert not schedule.steady(19.5, 20.0)  # the hook-load entry at 20 s
+    assert schedule.steady(20.0, 1e9)
+    assert Schedule().steady(0.0, 1e9)

@@ -81,10 +81,10 @@ HIST_COUNT = 1
 
 # ===========================================================================================
 # Band algebra. The kernels use two layouts derived from the LAPACK lower band ab[i-j, j]
-# (see drill_sim.stepping.banded): the *column* layout col[j, k] = A[j+k, j] for products, and
-# the *row* layout of a Cholesky factor row[i, m] = L[i, i-bw+m] (m = bw is the diagonal) for
-# solves, whose diagonal slot holds 1/L_ii (divisions are the slowest part of a thin-band
-# solve). Both keep the inner loops on contiguous memory.
+# (see drill_sim.stepping.banded): the *row* layout of a Cholesky factor
+# row[i, m] = L[i, i-bw+m] (m = bw is the diagonal) for solves, whose diagonal slot holds 1/L_ii
+# (divisions are the slowest part of a thin-band solve), so the inner loops run on contiguous
+# memory. Products use node blocks instead (block_matvec_add).
 
 
 @numba.njit(**NB)
@@ -148,44 +148,6 @@ def band_cholesky_solve(rows, b):
         lo = max(0, bw - i)
         for m in range(lo, bw):
             b[i - bw + m] -= rows[i, m] * x
-
-
-@numba.njit(**NB)
-def band_columns(ab):
-    """LAPACK lower band → column layout col[j, k] = A[j+k, j]."""
-    bands, n = ab.shape
-    out = np.zeros((n, bands))
-    for j in range(n):
-        for k in range(bands):
-            out[j, k] = ab[k, j]
-    return out
-
-
-@numba.njit(**NB)
-def band_matvec_add(col, x, scale, out):
-    """out += scale · A x for a symmetric band A in column layout."""
-    n, bands = col.shape
-    for j in range(n):
-        acc = col[j, 0] * x[j]
-        xj = x[j]
-        top = min(bands, n - j)
-        for k in range(1, top):
-            a = col[j, k]
-            acc += a * x[j + k]
-            out[j + k] += scale * a * xj
-        out[j] += scale * acc
-
-
-@numba.njit(**NB)
-def permuted_matvec_add(col, position, x, scale, out, work_in, work_out):
-    """out += scale · A x with A in column layout of the decoupled order (banded.decoupled_order)."""
-    n = x.size
-    for i in range(n):
-        work_in[position[i]] = x[i]
-        work_out[i] = 0.0
-    band_matvec_add(col, work_in, 1.0, work_out)
-    for i in range(n):
-        out[i] += scale * work_out[position[i]]
 
 
 @numba.njit(**NB)
@@ -493,18 +455,18 @@ def nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_
 
 
 @numba.njit(**NB)
-def net_force(q, v, q0, dt, position, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
+def net_force(q, v, q0, dt, stiffness, damping, constant_force, fixed, length, axial_stiffness, flow_force,
               spin_inertia, clearance, radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0,
-              drive0, hist_phi, hist_u, meta, g, f_t, stuck, normal, bit, drive, axial_force, work_a, work_b):
+              drive0, hist_phi, hist_u, meta, g, f_t, stuck, normal, bit, drive, axial_force):
     """g(q, v) = K q + C v + f_nl(q, v) - f_ext: everything but inertia, for the given trial.
 
-    K and C are in column layout of the DOF order ``position`` (see permuted_matvec_add).
+    K and C are (diagonal, neighbour) node blocks (banded.to_blocks).
     """
     nonlinear_force(q, v, q0, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance, radius,
                     k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, bit0, drive0, hist_phi, hist_u, meta, g,
                     f_t, stuck, normal, bit, drive, axial_force)
-    permuted_matvec_add(stiffness, position, q, 1.0, g, work_a, work_b)
-    permuted_matvec_add(damping, position, v, 1.0, g, work_a, work_b)
+    block_matvec_add(stiffness[0], stiffness[1], q, 1.0, g)
+    block_matvec_add(damping[0], damping[1], v, 1.0, g)
     for i in range(g.size):
         if fixed[i]:
             g[i] = 0.0
@@ -528,10 +490,11 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
     refactorises. The committed state (q, v, a, g_prev, *0) is not modified; the trial goes to
     q1, v1, a1, g1 and the other outputs.
 
+    M, K, C and ``stiffness_damping`` = K + c₁C are (diagonal, neighbour) node blocks for the
+    products; S's factor is in the decoupled band order ``position`` for the solve.
     The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products once
     per step and then updated without products: a correction Δ changes it by S_lin Δ, and
     S Δ = -R by construction, so S_lin Δ = -R - D Δ with D the tangent diagonal in S.
-    ``stiffness_damping`` is K + c₁C (column layout), for the step's closing g₁.
     """
     n = q.size
     c0 = 1.0 / (beta * dt * dt)
@@ -548,12 +511,12 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
             a1[i] = 0.0
         linear[i] = 0.0
         total[i] = 0.0
-    permuted_matvec_add(stiffness, position, q1, 1.0, linear, work_a, work_b)
-    permuted_matvec_add(damping, position, v1, 1.0, linear, work_a, work_b)
+    block_matvec_add(stiffness[0], stiffness[1], q1, 1.0, linear)
+    block_matvec_add(damping[0], damping[1], v1, 1.0, linear)
     for i in range(n):
         g1[i] = linear[i]  # K q₁ + C v₁ at the predictor, kept for g₁
         linear[i] *= scale
-    permuted_matvec_add(mass, position, a1, 1.0, linear, work_a, work_b)
+    block_matvec_add(mass[0], mass[1], a1, 1.0, linear)
     relative = 0.0
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, q, dt, constant_force, length, axial_stiffness, flow_force, spin_inertia, clearance,
@@ -571,7 +534,7 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
         relative = worst / force_scale
         if relative <= tol:
             # g₁ = K q₁ + C v₁ + f_nl - f_ext; the linear part moved by (K + c₁C) Σ Δ since the predictor
-            permuted_matvec_add(stiffness_damping, position, total, 1.0, g1, work_a, work_b)
+            block_matvec_add(stiffness_damping[0], stiffness_damping[1], total, 1.0, g1)
             for i in range(n):
                 g1[i] = 0.0 if fixed[i] else g1[i] + nonlin[i]
             return it, relative
@@ -681,3 +644,41 @@ def advance_steps(n_steps, hook_target, hook_rate_step, surface_step, dt, alpha,
         commit_step(p, surface_step, bit_dof, q, v, a, g_prev, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi,
                     hist_u, meta, q1, v1, a1, g1, f_t, stuck, normal, axial_force, bit, drive)
     return n_steps
+
+
+@numba.njit(**NB)
+def block_matvec_add(diagonal, neighbour, x, scale, out):
+    """out += scale · A x with A as node blocks (see banded.to_blocks: NODE_PAIRS, NEIGHBOUR_PAIRS).
+
+    About five multiplications per DOF and no permutation: the cheapest exact product of the
+    linear matrices.
+    """
+    n = diagonal.shape[0]
+    for i in range(n):
+        o = 6 * i
+        d = diagonal[i]
+        u, vy, w, tx, ty, tz = x[o], x[o + 1], x[o + 2], x[o + 3], x[o + 4], x[o + 5]
+        out[o] += scale * d[0] * u
+        out[o + 3] += scale * d[1] * tx
+        out[o + 1] += scale * (d[2] * vy + d[3] * tz)
+        out[o + 5] += scale * (d[3] * vy + d[4] * tz)
+        out[o + 2] += scale * (d[5] * w + d[6] * ty)
+        out[o + 4] += scale * (d[6] * w + d[7] * ty)
+        if i + 1 < n:
+            e = neighbour[i]
+            p = o + 6
+            u2, vy2, w2, tx2, ty2, tz2 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5]
+            # rows of node i, columns of node i+1
+            out[o] += scale * e[0] * u2
+            out[o + 3] += scale * e[1] * tx2
+            out[o + 1] += scale * (e[2] * vy2 + e[3] * tz2)
+            out[o + 5] += scale * (e[4] * vy2 + e[5] * tz2)
+            out[o + 2] += scale * (e[6] * w2 + e[7] * ty2)
+            out[o + 4] += scale * (e[8] * w2 + e[9] * ty2)
+            # the transpose: rows of node i+1, columns of node i
+            out[p] += scale * e[0] * u
+            out[p + 3] += scale * e[1] * tx
+            out[p + 1] += scale * (e[2] * vy + e[4] * tz)
+            out[p + 5] += scale * (e[3] * vy + e[5] * tz)
+            out[p + 2] += scale * (e[6] * w + e[8] * ty)
+            out[p + 4] += scale * (e[7] * w + e[9] * ty)

@@ -119,10 +119,8 @@ class _Scratch:
 
     def __init__(self, model: DrillstringModel) -> None:
         nn = model.n_nodes
-        self.stiffness = kern.band_columns(model.stiffness)
-        self.no_damping = np.zeros_like(self.stiffness)
-        self.identity = np.arange(model.n_dof)
-        self.work = (np.zeros(model.n_dof), np.zeros(model.n_dof))
+        self.stiffness = banded.to_blocks(model.stiffness)
+        self.no_damping = tuple(np.zeros_like(block) for block in self.stiffness)
         self.g = np.zeros(model.n_dof)
         self.f_t = np.zeros((nn, 2))
         self.stuck = np.zeros(nn, dtype=np.int8)
@@ -136,13 +134,13 @@ class _Scratch:
 
     def net_force(self, q, v, model, params, cmd, fixed) -> np.ndarray:
         nn = model.n_nodes
-        kern.net_force(q, v, q, 1.0, self.identity, self.stiffness, self.no_damping, model.constant_force,
+        kern.net_force(q, v, q, 1.0, self.stiffness, self.no_damping, model.constant_force,
                        fixed, model.element_length, model.element_axial_stiffness, model.element_flow_force,
                        model.element_spin_inertia, model.node_clearance,
                        model.node_contact_radius, model.node_wall_stiffness, np.zeros(nn), model.node_stick_stiffness, np.zeros(nn),
                        model.bit_node * N_DOF, _rgd(params), cmd, np.zeros((nn, 2)), np.zeros(nn, dtype=np.int8),
                        np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT), self.hist_phi, self.hist_u, self.meta, self.g,
-                       self.f_t, self.stuck, self.normal, self.bit, self.drive, self.axial_force, *self.work)
+                       self.f_t, self.stuck, self.normal, self.bit, self.drive, self.axial_force)
         return self.g.copy()
 
 

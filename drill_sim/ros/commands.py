@@ -47,7 +47,7 @@ class CommandInputs:
     """The three command subscriptions of the node.
 
     ``now()`` gives the node clock (simulated time, monotonic across resets) used to stamp
-    recordings; ``on_command()`` is called after each *valid* command (watchdog, lockstep).
+    recordings; ``on_command(valid)`` is called after each command (watchdog, lockstep).
     """
 
     def __init__(
@@ -56,7 +56,7 @@ class CommandInputs:
         sim: Callable[[], Simulator],
         now: Callable[[], float],
         recorder: BagRecorder | None,
-        on_command: Callable[[], None],
+        on_command: Callable[[bool], None],
     ) -> None:
         self._node, self._sim, self._now, self._recorder, self._on_command = node, sim, now, recorder, on_command
         self.received = {topic.name: 0 for topic in t.INPUT_TOPICS}
@@ -91,7 +91,8 @@ class CommandInputs:
                     self._node.get_logger().warning(
                         f"refused command on {self._node.resolve_topic_name(name)}: value {msg.data!r}: {err}; "
                         f"keeping the last valid command{extra}")
+                self._on_command(False)
                 return
-            self._on_command()
+            self._on_command(True)
 
         return receive

@@ -113,3 +113,42 @@ def to_decoupled(ab: np.ndarray, position: np.ndarray) -> np.ndarray:
                 raise ValueError(f"matrix couples dofs {j} and {j + k} across DOF kinds")
             out[hi - lo, lo] += value
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Node blocks, for products. Within a node and between neighbours the linear matrices only
+# couple a DOF with its own kind: u-u, θx-θx, (v, θz) among themselves, (w, θy) among
+# themselves. NODE_PAIRS lists those (row, col) DOF pairs of a node's diagonal block (upper
+# triangle) and NEIGHBOUR_PAIRS those of the block coupling node i (rows) to node i+1 (cols).
+
+NODE_PAIRS = ((0, 0), (3, 3), (1, 1), (1, 5), (5, 5), (2, 2), (2, 4), (4, 4))
+NEIGHBOUR_PAIRS = ((0, 0), (3, 3), (1, 1), (1, 5), (5, 1), (5, 5), (2, 2), (2, 4), (4, 2), (4, 4))
+
+
+def to_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A node-major lower band matrix as (diagonal blocks (n, 8), neighbour blocks (n-1, 10)).
+
+    Raises ValueError if an entry falls outside the two patterns (the products would drop it).
+    """
+    dense_band = ab
+    bands, n_dof = dense_band.shape
+    n = n_dof // 6
+    diagonal = np.zeros((n, len(NODE_PAIRS)))
+    neighbour = np.zeros((max(n - 1, 0), len(NEIGHBOUR_PAIRS)))
+    covered = np.zeros_like(dense_band, dtype=bool)
+
+    def entry(i: int, j: int) -> float:
+        lo, hi = min(i, j), max(i, j)
+        covered[hi - lo, lo] = True
+        return dense_band[hi - lo, lo] if hi - lo < bands else 0.0
+
+    for node in range(n):
+        o = 6 * node
+        for k, (r, c) in enumerate(NODE_PAIRS):
+            diagonal[node, k] = entry(o + r, o + c)
+        if node + 1 < n:
+            for k, (r, c) in enumerate(NEIGHBOUR_PAIRS):
+                neighbour[node, k] = entry(o + r, o + 6 + c)
+    if np.any(dense_band[~covered] != 0.0):
+        raise ValueError("matrix couples dofs outside the node-block pattern")
+    return diagonal, neighbour

@@ -248,7 +248,8 @@ def run_headless(
                        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}{postfix}]")
         last_postfix = start_wall
         with _stop_on_signals(stop):
-            for k in range(1, n_steps + 1):
+            k = 0
+            while k < n_steps:
                 if schedule:
                     for channel, value in schedule.commands_at(sim.time).items():
                         key = HOOK_LOAD if channel == HOOK_LOAD else "drive"
@@ -258,7 +259,15 @@ def run_headless(
                             last[key] = state
                             if recorder is not None:
                                 recorder.write_command(_COMMAND_TOPICS[channel], sim.time, value)
-                sim.step()
+                # to the next output sample in one go, unless a command changes on the way
+                block = min(every - k % every, n_steps - k)
+                if block > 1 and schedule and not schedule.steady(sim.time, sim.time + (block - 0.5) * sim.dt):
+                    block = 1
+                if block == 1:
+                    sim.step()
+                else:
+                    sim.advance(block * sim.dt)
+                k += block
                 if k % every == 0:
                     _sample(sim, buffer, recorder)
                     if bar is not None:

@@ -84,6 +84,11 @@ class _Track:
             return here.channel, here.value + (nxt.value - here.value) * fraction
         return here.channel, here.value
 
+    def steady(self, start: float, end: float) -> bool:
+        """True if the value in force at ``start`` holds through ``end`` (no entry, no ramp)."""
+        k = bisect.bisect_right(self.times, start)
+        return k >= len(self.points) or (self.times[k] > end and not self.points[k].ramp)
+
 
 class Schedule:
     """Setpoints against time. ``Schedule()`` is the empty schedule: the config's commands hold."""
@@ -180,6 +185,10 @@ class Schedule:
     def end_time(self) -> float:
         """Time of the last entry [s] (0 for the empty schedule)."""
         return max((p.time for p in self.setpoints), default=0.0)
+
+    def steady(self, start: float, end: float) -> bool:
+        """True if no command changes in (start, end]: a run may step through it in one go."""
+        return self._drive.steady(start, end) and self._hook.steady(start, end)
 
     def commands_at(self, t: float) -> dict[str, float]:
         """The setpoints in force at simulated time ``t``: channel -> SI value.

@@ -54,7 +54,7 @@ class _Stepping:
     c0: float  # 1/(β dt²)
     c1: float  # γ/(β dt)
     base_matrix: np.ndarray  # c₀M + (1+α)(K + c₁C), decoupled lower band (without the tangent diagonal)
-    stiffness_damping: np.ndarray  # K + c₁C, column layout, decoupled order
+    stiffness_damping: tuple[np.ndarray, np.ndarray]  # K + c₁C as node blocks
     factor: np.ndarray | None = None
     factor_diagonal: np.ndarray | None = None
 
@@ -63,7 +63,7 @@ class _Stepping:
         m = sim.model
         c0, c1 = 1.0 / (sim.beta * dt**2), sim.gamma / (sim.beta * dt)
         base = sim._decoupled(c0 * m.mass + (1.0 + sim.alpha) * (m.stiffness + c1 * m.damping))
-        return cls(dt, c0, c1, base, kern.band_columns(sim._decoupled(m.stiffness + c1 * m.damping)))
+        return cls(dt, c0, c1, base, banded.to_blocks(m.stiffness + c1 * m.damping))
 
 
 @dataclass
@@ -182,9 +182,9 @@ class Simulator:
         self.params = pack_parameters(config, m)
         self._position = banded.decoupled_order(m.n_nodes)
         self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
-        self._mass = kern.band_columns(self._decoupled(m.mass))
-        self._stiffness = kern.band_columns(self._decoupled(m.stiffness))
-        self._damping = kern.band_columns(self._decoupled(m.damping))
+        self._mass = banded.to_blocks(m.mass)
+        self._stiffness = banded.to_blocks(m.stiffness)
+        self._damping = banded.to_blocks(m.damping)
         self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
         self._levels: list[_Stepping] = []
         self._trial = self._new_trial()
@@ -277,13 +277,13 @@ class Simulator:
 
     def _net_force(self, state: SimState, q: np.ndarray, v: np.ndarray, out: _Trial) -> None:
         m = self.model
-        kern.net_force(q, v, state.q, self.dt, self._position, self._stiffness, self._damping, m.constant_force, m.fixed,
+        kern.net_force(q, v, state.q, self.dt, self._stiffness, self._damping, m.constant_force, m.fixed,
                        m.element_length, m.element_axial_stiffness, m.element_flow_force,
                        m.element_spin_inertia, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
                        m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, m.bit_node * N_DOF, self.params, state.commands,
                        state.wall_force, state.wall_stuck, state.bit, state.drive, state.hist_phi, state.hist_u,
                        state.hist_meta, out.g, out.wall_force, out.wall_stuck, out.normal, out.bit, out.drive,
-                       out.axial_force, *self._work)
+                       out.axial_force)
 
     # ------------------------------------------------------------------ commands
 

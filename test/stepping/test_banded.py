@@ -33,12 +33,22 @@ def test_band_cholesky_and_solve_match_lapack(bw: int) -> None:
     np.testing.assert_allclose(lapack, rows, rtol=1e-12)
 
 
-def test_band_product_matches_dense() -> None:
-    ab = random_spd_band(50, 11)
-    x = np.random.default_rng(3).normal(size=50)
-    out = np.zeros(50)
-    kern.band_matvec_add(kern.band_columns(ab), x, 2.0, out)
-    np.testing.assert_allclose(out, 2.0 * banded.to_dense(ab) @ x, rtol=1e-12)
+def test_node_block_products_match_dense_for_every_linear_matrix() -> None:
+    model = Simulator(config.load(None, ["sections.0.length=200"])).model
+    x = np.random.default_rng(3).normal(size=model.n_dof)
+    for ab in (model.mass, model.stiffness, model.damping):
+        out = np.zeros(model.n_dof)
+        kern.block_matvec_add(*banded.to_blocks(ab), x, 2.0, out)
+        expected = 2.0 * banded.to_dense(ab) @ x
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_node_blocks_refuse_a_matrix_outside_the_pattern() -> None:
+    ab = banded.empty_band(12)
+    ab[0] = 1.0
+    ab[1, 0] = 0.5  # couples u and v of node 0
+    with pytest.raises(ValueError, match="outside the node-block pattern"):
+        banded.to_blocks(ab)
 
 
 def test_cholesky_refuses_an_indefinite_matrix() -> None:
@@ -76,9 +86,10 @@ def test_advance_equals_repeated_steps() -> None:
     cfg = config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"])
     fast, slow = Simulator(cfg), Simulator(cfg)
     fast.advance(1.5)
-    for _ in range(1500):
+    steps = round(1.5 / cfg.solver.time_step)
+    for _ in range(steps):
         slow.step()
-    assert fast.state.steps == slow.state.steps == 1500
+    assert fast.state.steps == slow.state.steps == steps
     np.testing.assert_array_equal(fast.state.q, slow.state.q)
     np.testing.assert_array_equal(fast.state.v, slow.state.v)
     np.testing.assert_array_equal(fast.state.bit, slow.state.bit)

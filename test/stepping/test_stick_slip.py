@@ -3,13 +3,13 @@
 These runs are the slowest tests (about 1.5 min together); each run is made once per session.
 
 Trend (paper §3.1, Fig. 7): the peak bit speed over the drive speed falls as the drive speed
-rises (paper: 4.0 at 35.7 rpm, 2.43 at 89.3 rpm). Here, on the default rig: 3.7 at 3 rad/s
+rises (paper: 4.0 at 35.7 rpm, 2.43 at 89.3 rpm). Here, on the default rig: 4.5 at 3 rad/s
 (29 rpm, irregular stick-slip, as the paper also finds at low speed) and ~2.4 at 9 rad/s
 (86 rpm, a regular limit cycle).
 
 Convergence: on the regular cycle at 9 rad/s, halving the time step and halving the element
 length each change the stick-slip period by less than 1 % and the peak bit speed by less than
-2 % (observed: period 0.01 % and 0.05 %, peak 0.2 % and 0.4 %).
+2 % (observed at the default Δt = 2 ms: period 0.1 % for both, peak 0.6 % and 0.8 %).
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def test_peak_ratio_falls_at_higher_drive_speed() -> None:
     assert metrics.stick_fraction(t, w, 0.1) > 0.05  # still stick-slip, only milder
 
 
-@pytest.mark.parametrize("refined", ["solver.time_step=0.0005", "mesh.max_element_length=5"])
+@pytest.mark.parametrize("refined", ["solver.time_step=0.001", "mesh.max_element_length=5"])
 def test_stick_slip_cycle_is_converged_in_time_step_and_element_length(refined: str) -> None:
     period, peak = cycle(HIGH)
     fine_period, fine_peak = cycle(HIGH, refined)

@@ -1,0 +1,95 @@
+"""Slow: ``colcon build`` of a ROS 2 workspace holding drill_sim and drill_sim_msgs.
+
+The workspace is laid in tmp_path: ``src/drill_sim`` is a copy of this checkout's sources
+(without msg_defs' package files, so drill_sim_msgs is found once), ``src/drill_sim_msgs`` a
+copy of ``msg_defs``. The ROS 2 underlay is the venv running the test (PyPI wheels), so this
+exercises the ament_cmake path of msg_defs/CMakeLists.txt and the ament_python install of
+drill_sim. Needs colcon (``pip install colcon-common-extensions``) and the build dependencies
+that scripts/install_msgs.sh installs; without them it skips on a developer's machine and
+fails under CI. Takes about 1.5 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+VENV = Path(sys.prefix)
+COLCON = VENV / "bin" / "colcon"
+
+# Not part of the drill_sim package sources.
+_SKIP = {".venv", ".git", ".ci", "build", "install", "log", "runs", "test", "scripts",
+         "__pycache__", ".pytest_cache"}
+
+
+def _missing() -> str | None:
+    if not COLCON.exists():
+        return f"no colcon in {VENV} (pip install colcon-common-extensions)"
+    if not (VENV / "share" / "rosidl_default_generators").is_dir():
+        return f"no rosidl_default_generators in {VENV} (scripts/install_msgs.sh installs it)"
+    return None
+
+
+def _ignore(directory: str, names: list[str]) -> set[str]:
+    here = Path(directory)
+    skipped = {n for n in names if n in _SKIP or n.endswith(".egg-info")}
+    if here == REPO / "msg_defs":  # drill_sim's setup.py needs msg_defs/msg only
+        skipped |= {n for n in names if n != "msg"}
+    return skipped
+
+
+def test_colcon_build_installs_both_packages(tmp_path: Path):
+    why = _missing()
+    if why:
+        if os.environ.get("CI"):
+            pytest.fail(why)
+        pytest.skip(why)
+
+    src = tmp_path / "src"
+    shutil.copytree(REPO, src / "drill_sim", ignore=_ignore, symlinks=True)
+    shutil.copytree(REPO / "msg_defs", src / "drill_sim_msgs",
+                    ignore=shutil.ignore_patterns("build", "__pycache__"))
+
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("COLCON", "AMENT_", "ROS_")) and k != "PYTHONPATH"}
+    env.update(
+        PATH=f"{VENV / 'bin'}{os.pathsep}{env.get('PATH', '')}",
+        VIRTUAL_ENV=str(VENV),
+        AMENT_PREFIX_PATH=str(VENV),
+        CMAKE_PREFIX_PATH=str(VENV),
+        COLCON_HOME=str(tmp_path / "colcon_home"),  # no user defaults/mixins
+        PYTHONDONTWRITEBYTECODE="1",
+    )
+    cmd = [
+        str(COLCON), "--log-base", "log", "build",
+        "--base-paths", "src",
+        "--event-handlers", "console_direct-", "summary+",
+        "--cmake-args", f"-DPython3_EXECUTABLE={VENV / 'bin' / 'python'}",
+        "-DCMAKE_BUILD_TYPE=Release", "-DBUILD_TESTING=OFF",
+    ]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    if proc.returncode != 0:
+        logs = "\n".join(f"--- {p}\n{p.read_text(errors='replace')[-4000:]}"
+                         for p in sorted((tmp_path / "log").glob("latest_build/*/stderr.log")))
+        pytest.fail(f"colcon build failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n"
+                    f"{proc.stderr[-4000:]}\n{logs}")
+
+    install = tmp_path / "install"
+    sim_node = install / "drill_sim" / "lib" / "drill_sim" / "sim_node"
+    assert sim_node.is_file(), sorted(str(p) for p in (install / "drill_sim").rglob("*"))[:50]
+    assert os.access(sim_node, os.X_OK)
+    assert (install / "drill_sim" / "share" / "ament_index" / "resource_index" / "packages"
+            / "drill_sim").is_file()
+    assert (install / "drill_sim" / "share" / "drill_sim" / "package.xml").is_file()
+
+    msgs = install / "drill_sim_msgs"
+    assert (msgs / "share" / "ament_index" / "resource_index" / "packages" / "drill_sim_msgs").is_file()
+    assert (msgs / "share" / "drill_sim_msgs" / "srv" / "Step.srv").is_file()
+    assert list(msgs.glob("lib/python3*/site-packages/drill_sim_msgs/srv/_step.py"))
+    assert (msgs / "lib" / "libdrill_sim_msgs__rosidl_typesupport_c.so").is_file()
