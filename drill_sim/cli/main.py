@@ -87,6 +87,15 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument("--markdown", action="store_true", help="as a Markdown table (for the README)")
     params.set_defaults(handler=_cmd_params)
 
+    bench = sub.add_parser("bench", help="speed figures of the headless simulator on this machine")
+    bench.add_argument("--config", metavar="FILE", help="rig configuration YAML (default: built-in defaults)")
+    bench.add_argument("--seconds", type=_positive_seconds, default=10.0, metavar="S",
+                       help="simulated seconds per case (default 10)")
+    bench.add_argument("--elements", type=_positive_int, nargs="*", default=[100, 300, 1000, 3000], metavar="N",
+                       help="element counts of the scaling study (default 100 300 1000 3000)")
+    bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON (for tracking)")
+    bench.set_defaults(handler=_cmd_bench)
+
     bag = sub.add_parser("bag", help="recording utilities")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser, metavar="ACTION")
     recover = bag_sub.add_parser("recover", help="repair a recording cut short by a crash or kill -9")
@@ -238,6 +247,20 @@ def _cmd_recover(args: argparse.Namespace) -> int:
               f"wrote {result.directory / 'metadata.yaml'}")
     else:
         print(f"{result.mcap} was complete ({result.messages} messages); rewrote {result.directory / 'metadata.yaml'}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from drill_sim import bench
+
+    if args.config is not None:
+        _load_config(argparse.Namespace(config=args.config, overrides=[]))  # a bad file fails in one line
+    figures = bench.run(args.config, args.seconds, tuple(args.elements))
+    print(bench.report(figures))
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2))
     return 0
 
 

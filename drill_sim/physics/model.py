@@ -111,19 +111,18 @@ class DrillstringModel:
         needs it (a sagging string with a free axial end couples strongly); modal analysis and
         the dynamic tangent use P K̂_g alone.
         """
-        out = banded.empty_band(self.n_dof)
         axial = np.zeros(12)
         axial[0], axial[6] = -1.0, 1.0
-        for e, length in enumerate(self.element_length):
-            unit = elements.geometric_stiffness_unit(length)
-            block = axial_force[e] * unit
-            if q is not None:
-                b = unit @ q[N_DOF * e : N_DOF * e + 12]
-                block = block + self.element_axial_stiffness[e] / length * (
-                    np.outer(axial, b) + np.outer(b, axial) + np.outer(b, b)
-                )
-            banded.add_element(out, N_DOF * e, block)
-        return out
+        units = np.stack([elements.geometric_stiffness_unit(length) for length in self.element_length])
+        blocks = axial_force[:, None, None] * units
+        if q is not None:
+            element_q = np.stack([q[N_DOF * e : N_DOF * e + 12] for e in range(self.element_length.size)])
+            b = np.einsum("eij,ej->ei", units, element_q)
+            a = np.broadcast_to(axial, b.shape)
+            blocks = blocks + (self.element_axial_stiffness / self.element_length)[:, None, None] * (
+                a[:, :, None] * b[:, None, :] + b[:, :, None] * a[:, None, :] + b[:, :, None] * b[:, None, :]
+            )
+        return banded.assemble(blocks, self.n_dof)
 
 
 def _node_positions(config: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -184,7 +183,7 @@ def build_model(config: Config) -> DrillstringModel:
     lengths = np.diff(x)
     fluids = [_fluid(config, s) for s in sections]
 
-    mass, stiffness, damping = banded.empty_band(n_dof), banded.empty_band(n_dof), banded.empty_band(n_dof)
+    mass_blocks, stiffness_blocks, damping_blocks = (np.zeros((n_el, 12, 12)) for _ in range(3))
     force = np.zeros(n_dof)
     spin_inertia = np.zeros((n_el, 4, 4))
     theta1, theta2 = config.damping.mass_coefficient, config.damping.stiffness_coefficient
@@ -198,10 +197,8 @@ def build_model(config: Config) -> DrillstringModel:
         c_lat += elements.planar_rotary_inertia(length, fluid["rotational_damping"], phi)
         c_e[np.ix_(elements.BEND_XY, elements.BEND_XY)] += c_lat
         c_e[np.ix_(elements.BEND_XZ, elements.BEND_XZ)] += elements._FLIP @ c_lat @ elements._FLIP
+        mass_blocks[e], stiffness_blocks[e], damping_blocks[e] = m_e, k_e, c_e
         first = e * N_DOF
-        banded.add_element(mass, first, m_e)
-        banded.add_element(stiffness, first, k_e)
-        banded.add_element(damping, first, c_e)
         spin_inertia[e] = elements.planar_rotary_inertia(length, section.polar_inertia_per_length, phi)
         w = -fluid["buoyed_weight"]  # downward load per metre on v
         force[first + DOF["v"]] += w * length / 2.0
@@ -210,6 +207,9 @@ def build_model(config: Config) -> DrillstringModel:
         force[first + N_DOF + DOF["theta_z"]] -= w * length**2 / 12.0
         force[first + DOF["u"]] += fluid["axial_drag"] * length / 2.0
         force[first + N_DOF + DOF["u"]] += fluid["axial_drag"] * length / 2.0
+    mass = banded.assemble(mass_blocks, n_dof)
+    stiffness = banded.assemble(stiffness_blocks, n_dof)
+    damping = banded.assemble(damping_blocks, n_dof)
 
     top_section = sections[element_section[0]]
     vertical_mass = config.material.density * top_section.area * config.well.vertical_length

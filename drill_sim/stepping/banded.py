@@ -24,12 +24,14 @@ def empty_band(n_dof: int) -> np.ndarray:
     return np.zeros((BANDWIDTH + 1, n_dof))
 
 
-def add_element(ab: np.ndarray, first_dof: int, block: np.ndarray) -> None:
-    """Add a symmetric 12x12 element block whose DOFs start at ``first_dof``."""
-    size = block.shape[0]
-    for j in range(size):
-        for i in range(j, size):
-            ab[i - j, first_dof + j] += block[i, j]
+def assemble(blocks: np.ndarray, n_dof: int) -> np.ndarray:
+    """Band matrix of symmetric 12x12 element blocks, element e on DOFs 6e .. 6e+11 (vectorised)."""
+    ab = empty_band(n_dof)
+    n_el = blocks.shape[0]
+    for j in range(12):
+        for i in range(j, 12):
+            ab[i - j, j : j + 6 * n_el : 6] += blocks[:, i, j]
+    return ab
 
 
 def add_diagonal(ab: np.ndarray, dof: int, value: float) -> None:

@@ -1,0 +1,154 @@
+"""`drill-sim bench`: speed figures of the headless simulator, measured on this machine.
+
+Figures, not assertions (targets live in the README, next to the figures this prints):
+
+* real-time factor (simulated s per wall s) and per-step time of the default config and of the
+  same string meshed at about 100, 300, 1000 and 3000 elements, every physics term on;
+* the fitted exponent of per-step time against element count (O(n) means 1);
+* per-step time over the time of one bare LAPACK band solve (``dpbtrs``) of the same
+  node-major matrix (half-bandwidth 11), measured in the same run: how close a whole step is
+  to the linear algebra an implicit step cannot avoid;
+* time to the first step with a warm and with a cold numba cache (separate processes);
+* peak memory (resident set) of this process.
+
+Each case runs from the static equilibrium at 9 rad/s, the drive speed of the regular
+stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-up.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+from scipy.linalg import lapack
+
+from drill_sim import config as config_module
+from drill_sim.stepping.simulator import Simulator
+
+ELEMENT_COUNTS = (100, 300, 1000, 3000)
+
+
+@dataclass(frozen=True)
+class MeshFigure:
+    elements: int
+    dofs: int
+    step_us: float  # wall time per time step [µs]
+    real_time_factor: float
+    solve_us: float  # one LAPACK dpbtrs of the same size [µs]
+    step_over_solve: float
+    refactorisations: int
+
+
+def bare_band_solve_us(n_dof: int, repeats: int = 200) -> float:
+    """Median time of one dpbtrs (factor given) on an SPD band matrix of half-bandwidth 11."""
+    rng = np.random.default_rng(0)
+    ab = rng.uniform(-1.0, 1.0, (12, n_dof))
+    ab[0] = 30.0
+    factor = scipy.linalg.cholesky_banded(ab, lower=True)
+    rhs = rng.normal(size=n_dof)
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        lapack.dpbtrs(factor, rhs, lower=1)
+        samples.append(time.perf_counter() - start)
+    return float(np.median(samples) * 1e6)
+
+
+def measure_mesh(base: config_module.Config, elements: int | None, seconds: float) -> MeshFigure:
+    overrides = ["top_drive.initial_speed_cmd=9.0"]
+    if elements is not None:
+        overrides.append(f"mesh.max_element_length={base.string_length / elements:.9g}")
+    sim = Simulator(config_module.with_overrides(base, overrides))
+    sim.advance(1.0)  # compiles nothing new, but settles caches and the first refactorisation
+    refactorisations = sim.state.refactorisations
+    start = time.perf_counter()
+    sim.advance(seconds)
+    wall = time.perf_counter() - start
+    steps = round(seconds / sim.dt)
+    n_el = sim.model.element_length.size
+    solve = bare_band_solve_us(sim.model.n_dof)
+    step_us = wall / steps * 1e6
+    return MeshFigure(n_el, sim.model.n_dof, step_us, seconds / wall, solve, step_us / solve,
+                      sim.state.refactorisations - refactorisations)
+
+
+def startup_seconds(cold: bool, config_path: str | None) -> float:
+    """Wall time from interpreter start to the end of the first step, in a fresh process."""
+    code = (
+        "import time; t0 = time.perf_counter()\n"
+        "from drill_sim import config; from drill_sim.stepping.simulator import Simulator\n"
+        f"sim = Simulator(config.load({config_path!r}))\n"
+        "sim.step(); print(time.perf_counter() - t0)\n"
+    )
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as cache:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = cache
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def fitted_exponent(figures: list[MeshFigure]) -> float:
+    x = np.log([f.elements for f in figures])
+    y = np.log([f.step_us for f in figures])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def run(config_path: str | None, seconds: float, counts: tuple[int, ...]) -> dict:
+    base = config_module.load(config_path)
+    startup_seconds(False, config_path)  # make sure the cache is warm before timing it
+    figures = {
+        "machine": _machine(),
+        "config": config_path or "built-in defaults",
+        "time_step_s": base.solver.time_step,
+        "default": asdict(measure_mesh(base, None, seconds)),
+        "meshes": [asdict(measure_mesh(base, n, seconds)) for n in counts],
+        "startup_warm_s": startup_seconds(False, config_path),
+        "startup_cold_s": startup_seconds(True, config_path),
+    }
+    figures["exponent"] = fitted_exponent([MeshFigure(**m) for m in figures["meshes"]])
+    figures["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return figures
+
+
+def _machine() -> str:
+    cpu = "unknown cpu"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {sys.version.split()[0]}"
+
+
+def report(figures: dict) -> str:
+    d = figures["default"]
+    lines = [
+        f"machine        {figures['machine']}",
+        f"config         {figures['config']}, Δt = {figures['time_step_s'] * 1e3:g} ms",
+        f"default        {d['elements']} elements, {d['dofs']} dofs: {d['step_us']:.0f} µs/step, "
+        f"RTF {d['real_time_factor']:.2f}, {d['step_over_solve']:.2f}x one band solve ({d['solve_us']:.0f} µs)",
+        "",
+        "elements   dofs   µs/step     RTF   dpbtrs µs   step/solve   refactorisations",
+    ]
+    for m in figures["meshes"]:
+        lines.append(f"{m['elements']:8d} {m['dofs']:6d} {m['step_us']:9.0f} {m['real_time_factor']:7.2f} "
+                     f"{m['solve_us']:11.0f} {m['step_over_solve']:12.2f} {m['refactorisations']:18d}")
+    lines += [
+        "",
+        f"exponent of step time vs elements: {figures['exponent']:.2f}",
+        f"start-up to first step: warm cache {figures['startup_warm_s']:.2f} s, cold cache {figures['startup_cold_s']:.1f} s",
+        f"peak memory: {figures['peak_memory_mib']:.0f} MiB",
+    ]
+    return "\n".join(lines)
