@@ -150,17 +150,6 @@ def band_cholesky_solve(rows, b):
             b[i - bw + m] -= rows[i, m] * x
 
 
-@numba.njit(**NB)
-def permuted_cholesky_solve(rows, position, b, work):
-    """Solve S x = b in place (node-major b) with S's factor in the decoupled order."""
-    n = b.size
-    for i in range(n):
-        work[position[i]] = b[i]
-    band_cholesky_solve(rows, work)
-    for i in range(n):
-        b[i] = work[position[i]]
-
-
 # ===========================================================================================
 # Rock surface history for the RGD depth of cut
 
@@ -540,7 +529,7 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
             return it, relative
         for i in range(n):
             linear[i] -= residual[i]  # S_lin Δ = -R - D Δ, first part
-        permuted_cholesky_solve(factor, position, residual, work_a)
+        decoupled_solve(factor, position, residual, work_a)
         for i in range(n):
             if fixed[i]:
                 continue
@@ -554,12 +543,15 @@ def hht_step(dt, alpha, beta, gamma, tol, max_iter, position, factor, factor_dia
 
 
 @numba.njit(**NB)
-def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick, bit_dof, p, cmd, depth_of_cut, c1, alpha,
-                     out):
-    """Diagonal of the nonlinear tangent at ``q``: contact, stick springs, bit, drive loop.
+def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick, stuck, normal, bit_dof, p, cmd, bit,
+                     c1, alpha, out):
+    """Diagonal of the nonlinear tangent in the state (q, stuck, normal, bit): what S adds to K.
 
-    Added to the constant effective matrix when it is factorised; the modified Newton iteration
-    only needs it to be close, and an over-stiff guess still converges.
+    Contact: the diagonal of k n nᵀ + (F_n/r)(I - n nᵀ) (normal spring; the hoop stiffness of
+    a pipe moved along the round wall). Stick springs and their damping only where the contact
+    is stuck now, since a sliding contact has none. The bit: cutting stiffness n_b ζ ε a (and
+    the wear-flat ramp while it builds), its stick spring while stuck. The drive's PI loop.
+    The modified Newton iteration only needs S close; it is refactorised when steps stall.
     """
     for i in range(out.size):
         out[i] = 0.0
@@ -568,20 +560,44 @@ def tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick,
         o = 6 * i
         r = math.sqrt(q[o + 1] ** 2 + q[o + 2] ** 2)
         if r > clearance[i]:
-            out[o + 1] += scale * (k_wall[i] + c1 * c_wall[i])
-            out[o + 2] += scale * (k_wall[i] + c1 * c_wall[i])
-            out[o] += scale * (k_stick[i] + c1 * c_stick[i])
-            out[o + 3] += scale * (k_stick[i] + c1 * c_stick[i]) * radius[i] ** 2
+            ny, nz = q[o + 1] / r, q[o + 2] / r
+            normal_stiffness = k_wall[i] + c1 * c_wall[i]
+            hoop = normal[i] / r
+            out[o + 1] += scale * (normal_stiffness * ny * ny + hoop * nz * nz)
+            out[o + 2] += scale * (normal_stiffness * nz * nz + hoop * ny * ny)
+            if stuck[i]:
+                out[o] += scale * (k_stick[i] + c1 * c_stick[i])
+                out[o + 3] += scale * (k_stick[i] + c1 * c_stick[i]) * radius[i] ** 2
     if p[P_BIT_LAW] == BIT_RGD:
-        out[bit_dof] += scale * p[P_BLADES] * p[P_ZETA] * p[P_EPS] * p[P_RADIUS]
-        if 0.0 < depth_of_cut < p[P_DF]:  # wear flats still building up: steep W_f(d)
-            out[bit_dof] += scale * p[P_BLADES] * p[P_RADIUS] * p[P_ELL] * p[P_SIGMA] / p[P_DF]
-    else:
+        if bit[B_REGIME] != REGIME_OFF_BOTTOM:
+            out[bit_dof] += scale * p[P_BLADES] * p[P_ZETA] * p[P_EPS] * p[P_RADIUS]
+            if bit[B_DOC] < p[P_DF]:  # wear flats still building up: steep W_f(d)
+                out[bit_dof] += scale * p[P_BLADES] * p[P_RADIUS] * p[P_ELL] * p[P_SIGMA] / p[P_DF]
+    elif bit[B_REGIME] != REGIME_OFF_BOTTOM:
         out[bit_dof] += scale * p[P_VW_KR]
-    out[bit_dof + 3] += scale * (p[P_KB] + c1 * p[P_CB])
+    if bit[B_STUCK] > 0.5:
+        out[bit_dof + 3] += scale * (p[P_KB] + c1 * p[P_CB])
     if cmd[C_MODE] == 0.0:
         # T = K_p e + K_i (z + dt e), e = ω_cmd - ω₁, ∂ω₁/∂q₁ = c1
         out[3] += scale * (p[P_KP] + p[P_KI] * dt) * c1
+
+
+@numba.njit(**NB)
+def refactorise(base, position, fixed_decoupled, diagonal, factor):
+    """factor ← Cholesky of base + diag(diagonal) (node-major diagonal, decoupled-order base),
+    with the rows and columns of fixed DOFs replaced by the identity. False if not SPD."""
+    bands, n = base.shape
+    matrix = base.copy()
+    for i in range(n):
+        matrix[0, position[i]] += diagonal[i]
+    for i in range(n):
+        if fixed_decoupled[i]:
+            for k in range(bands):
+                matrix[k, i] = 0.0
+                if k > 0 and i - k >= 0:
+                    matrix[k, i - k] = 0.0
+            matrix[0, i] = 1.0
+    return band_cholesky(matrix, factor)
 
 
 @numba.njit(**NB)
@@ -622,13 +638,16 @@ def advance_steps(n_steps, hook_target, hook_rate_step, surface_step, dt, alpha,
                   fixed, length, axial_stiffness, flow_force, spin_inertia, clearance, radius, k_wall, c_wall,
                   k_stick, c_stick, bit_dof, p, cmd, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi, hist_u,
                   meta, q1, v1, a1, g1, f_t, stuck, normal, bit, drive, axial_force, residual, linear, total, nonlin,
-                  work_a, work_b, force_scale):
-    """Up to ``n_steps`` full steps with the current factor, stopping before the first that stalls.
+                  work_a, work_b, force_scale, base, fixed_decoupled, refactor_after, counters):
+    """Up to ``n_steps`` full steps, stopping before the first that stalls.
 
-    The common case of :meth:`Simulator.advance` without a Python round trip per step. Returns
-    the number of steps committed; the caller takes a stalled step through the slow path
-    (refactorisation, then step halving).
+    The common case of :meth:`Simulator.advance` without a Python round trip per step. After a
+    step that took more than ``refactor_after`` iterations the factor is renewed from the new
+    state's tangent (``counters[0]`` counts these); a band of half-width 3 costs about a solve.
+    Returns the number of steps committed; the caller takes a stalled step through the slow
+    path (refactorisation, then step halving).
     """
+    c1 = gamma / (beta * dt)
     for k in range(n_steps):
         hook = cmd[C_HOOK]
         cmd[C_HOOK] = hook + min(max(hook_target - hook, -hook_rate_step), hook_rate_step)
@@ -643,6 +662,13 @@ def advance_steps(n_steps, hook_target, hook_rate_step, surface_step, dt, alpha,
             return k
         commit_step(p, surface_step, bit_dof, q, v, a, g_prev, f_t0, stuck0, normal0, axial0, bit0, drive0, hist_phi,
                     hist_u, meta, q1, v1, a1, g1, f_t, stuck, normal, axial_force, bit, drive)
+        if iterations > refactor_after:
+            tangent_diagonal(q, dt, clearance, radius, k_wall, c_wall, k_stick, c_stick, stuck0, normal0, bit_dof, p,
+                             cmd, bit0, c1, alpha, factor_diagonal)
+            if refactorise(base, position, fixed_decoupled, factor_diagonal, factor):
+                counters[0] += 1
+            else:
+                return k + 1
     return n_steps
 
 
@@ -682,3 +708,60 @@ def block_matvec_add(diagonal, neighbour, x, scale, out):
             out[p + 5] += scale * (e[3] * vy + e[5] * tz)
             out[p + 2] += scale * (e[6] * w + e[8] * ty)
             out[p + 4] += scale * (e[7] * w + e[9] * ty)
+
+
+@numba.njit(**NB)
+def _forward_row(rows, work, r):
+    work[r] = (work[r] - rows[r, 0] * work[r - 3] - rows[r, 1] * work[r - 2] - rows[r, 2] * work[r - 1]) * rows[r, 3]
+
+
+@numba.njit(**NB)
+def _backward_row(rows, work, r):
+    x = work[r] * rows[r, 3]
+    work[r] = x
+    work[r - 1] -= rows[r, 2] * x
+    work[r - 2] -= rows[r, 1] * x
+    work[r - 3] -= rows[r, 0] * x
+
+
+@numba.njit(**NB)
+def decoupled_solve(rows, position, b, work):
+    """Solve S x = b in place for S factorised in the decoupled order with half-bandwidth 3.
+
+    Same result as gathering b into that order and calling :func:`band_cholesky_solve`, but the four independent
+    chains (axial, torsion, the two bending planes) advance node by node together, so their
+    dependency chains overlap in the processor instead of running one after another; the
+    factor entries that would cross between chains are zero, which makes the row updates safe.
+    """
+    n_dof = b.size
+    n = n_dof // 6
+    for i in range(n_dof):
+        work[position[i]] = b[i]
+    for r in range(3):  # the first rows of the axial chain have no predecessors
+        s = work[r]
+        for m in range(3 - r, 3):
+            s -= rows[r, m] * work[r - 3 + m]
+        work[r] = s * rows[r, 3]
+    for i in range(n):
+        if i >= 3:
+            _forward_row(rows, work, i)
+        _forward_row(rows, work, n + i)
+        _forward_row(rows, work, 2 * n + 2 * i)
+        _forward_row(rows, work, 2 * n + 2 * i + 1)
+        _forward_row(rows, work, 4 * n + 2 * i)
+        _forward_row(rows, work, 4 * n + 2 * i + 1)
+    for i in range(n - 1, -1, -1):
+        _backward_row(rows, work, 4 * n + 2 * i + 1)
+        _backward_row(rows, work, 4 * n + 2 * i)
+        _backward_row(rows, work, 2 * n + 2 * i + 1)
+        _backward_row(rows, work, 2 * n + 2 * i)
+        _backward_row(rows, work, n + i)
+        if i >= 3:
+            _backward_row(rows, work, i)
+    for r in range(2, -1, -1):
+        x = work[r] * rows[r, 3]
+        work[r] = x
+        for m in range(3 - r, 3):
+            work[r - 3 + m] -= rows[r, m] * x
+    for i in range(n_dof):
+        b[i] = work[position[i]]

@@ -82,8 +82,8 @@ def solve_static(
         diag = np.zeros(n)
         kern.tangent_diagonal(q, 1.0, model.node_clearance, model.node_contact_radius, model.node_wall_stiffness,
                               zeros[: model.n_nodes], zeros[: model.n_nodes], zeros[: model.n_nodes],
-                              model.bit_node * N_DOF, static_params,
-                              np.array([1.0, 0, 0, 1.0]), 0.0, 0.0, 0.0, diag)
+                              np.zeros(model.n_nodes, dtype=np.int8), scratch.normal, model.bit_node * N_DOF,
+                              static_params, np.array([1.0, 0, 0, 1.0]), scratch.bit, 0.0, 0.0, diag)
         diag[bit_u] = 0.0
         diag[model.dof(model.bit_node, "theta_x")] = 0.0
         tangent[0] += diag

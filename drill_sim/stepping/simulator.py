@@ -29,7 +29,8 @@ from drill_sim.stepping import banded
 from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
 
 HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
-FAST_ITERATIONS = 8  # modified-Newton iterations before the effective matrix is refactorised
+FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
+REFACTOR_AFTER = 5  # a step needing more iterations renews the factor for the next (cheap at bandwidth 3)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 RUNTIME_KEYS = (  # config keys that change in the field and so may change mid-run (Simulator.retune)
     "bit.rgd.",
@@ -172,7 +173,7 @@ class Simulator:
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
                                float(self.model.node_buoyed_weight.max()), 1e-6)
         self.state = self._initial.copy()
-        self._factorise(self._stepping(0), self.state.q, self.state.bit[kern.B_DOC])
+        self._factorise(self._stepping(0), self.state)
         self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
         self._initial_stale = False
 
@@ -186,6 +187,7 @@ class Simulator:
         self._stiffness = banded.to_blocks(m.stiffness)
         self._damping = banded.to_blocks(m.damping)
         self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
+        self._counters = np.zeros(1, dtype=np.int64)
         self._levels: list[_Stepping] = []
         self._trial = self._new_trial()
         bit = m.bit_node * N_DOF
@@ -261,17 +263,16 @@ class Simulator:
             self._levels.append(_Stepping.build(self, self.dt / 2 ** len(self._levels)))
         return self._levels[depth]
 
-    def _factorise(self, level: _Stepping, q: np.ndarray, depth_of_cut: float) -> None:
+    def _factorise(self, level: _Stepping, state: SimState | _Trial) -> None:
+        """Factor the effective matrix of ``level`` with the tangent of ``state``."""
         m = self.model
         diag = np.zeros(m.n_dof)
-        kern.tangent_diagonal(q, level.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
-                              m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, m.bit_node * N_DOF,
-                              self.params, self.state.commands, depth_of_cut, level.c1, self.alpha, diag)
-        matrix = level.base_matrix.copy()
-        matrix[0, self._position] += diag
-        _pin(matrix, self._fixed_decoupled)
-        factor = np.empty((m.n_dof, matrix.shape[0]))
-        if not kern.band_cholesky(matrix, factor):
+        kern.tangent_diagonal(state.q, level.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
+                              m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, state.wall_stuck,
+                              state.normal, m.bit_node * N_DOF, self.params, self.state.commands, state.bit, level.c1,
+                              self.alpha, diag)
+        factor = np.empty((m.n_dof, level.base_matrix.shape[0]))
+        if not kern.refactorise(level.base_matrix, self._position, self._fixed_decoupled, diag, factor):
             raise SolverError(self.state.time, 0, float("nan"))
         level.factor, level.factor_diagonal = factor, diag
 
@@ -329,7 +330,7 @@ class Simulator:
         self._net_force(s, s.q, s.v, self._trial)
         s.g[:] = self._trial.g
         s.a[:] = self._rest_acceleration(s)
-        self._factorise(self._stepping(0), s.q, s.bit[kern.B_DOC])
+        self._factorise(self._stepping(0), s)
 
     def retune(self, overrides: list[str] | tuple[str, ...] | dict[str, object]) -> Config:
         """Change parameters that change in the field, mid-run; returns the new config.
@@ -359,7 +360,7 @@ class Simulator:
         s = self.state
         self._net_force(s, s.q, s.v, self._trial)  # the HHT history term under the new parameters
         s.g[:] = self._trial.g
-        self._factorise(self._stepping(0), s.q, s.bit[kern.B_DOC])
+        self._factorise(self._stepping(0), s)
         return new
 
     def reset(self) -> None:
@@ -367,7 +368,7 @@ class Simulator:
         if self._initial_stale:
             self.equilibrium = self._equilibrium()
             self._initial = self._initial_state(self.equilibrium)
-            self._factorise(self._stepping(0), self._initial.q, self._initial.bit[kern.B_DOC])
+            self._factorise(self._stepping(0), self._initial)
             self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
             self._initial_stale = False
         self.state = self._initial.copy()
@@ -393,17 +394,20 @@ class Simulator:
         s, t = self.state, self._trial
         level = self._stepping(depth)
         if level.factor is None:
-            self._factorise(level, s.q, s.bit[kern.B_DOC])
+            self._factorise(level, s)
         hook = s.commands[kern.C_HOOK]
         rate = self.config.top_drive.hook_load_rate * level.dt
         s.commands[kern.C_HOOK] = hook + min(max(s.hook_load_cmd - hook, -rate), rate)
         iterations, residual = self._attempt(level, FAST_ITERATIONS)
         if iterations > FAST_ITERATIONS:
-            self._factorise(level, t.q, t.bit[kern.B_DOC])
+            self._factorise(level, t)
             s.refactorisations += 1
             iterations, residual = self._attempt(level, self.config.solver.max_iterations)
         if iterations <= self.config.solver.max_iterations:
             self._commit()
+            if depth == 0 and iterations > REFACTOR_AFTER:  # as advance_steps does
+                self._factorise(level, s)
+                s.refactorisations += 1
             return
         s.commands[kern.C_HOOK] = hook
         if depth == MAX_HALVINGS:
@@ -448,7 +452,8 @@ class Simulator:
     def _fast_steps(self, count: int) -> int:
         s, t, m = self.state, self._trial, self.model
         level = self._stepping(0)
-        return kern.advance_steps(
+        self._counters[0] = 0
+        done = kern.advance_steps(
             count, s.hook_load_cmd, self.config.top_drive.hook_load_rate * self.dt, self._surface_step, level.dt,
             self.alpha, self.beta, self.gamma, self.config.solver.tolerance, FAST_ITERATIONS, self._position,
             level.factor, level.factor_diagonal, s.q, s.v, s.a, s.g, self._mass, self._stiffness, self._damping,
@@ -457,7 +462,10 @@ class Simulator:
             m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping,
             m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.normal, s.axial_force, s.bit,
             s.drive, s.hist_phi, s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal,
-            t.bit, t.drive, t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale)
+            t.bit, t.drive, t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale,
+            level.base_matrix, self._fixed_decoupled, REFACTOR_AFTER, self._counters)
+        s.refactorisations += int(self._counters[0])
+        return done
 
     # ------------------------------------------------------------------ outputs
 

@@ -67,10 +67,22 @@ def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_sol
     free = ~m.fixed
     rhs = np.random.default_rng(4).normal(size=m.n_dof) * free
     x = rhs.copy()
-    kern.permuted_cholesky_solve(level.factor, sim._position, x, np.zeros(m.n_dof))
+    kern.decoupled_solve(level.factor, sim._position, x, np.zeros(m.n_dof))
     expected = np.zeros(m.n_dof)
     expected[free] = np.linalg.solve(dense[np.ix_(free, free)], rhs[free])
     np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-18)
+
+
+def test_interleaved_decoupled_solve_equals_the_plain_band_solve_in_that_order() -> None:
+    sim = Simulator(config.load(None, ["sections.0.length=100"]))
+    level, position = sim._stepping(0), sim._position
+    rhs = np.random.default_rng(5).normal(size=sim.model.n_dof)
+    gathered = np.empty_like(rhs)
+    gathered[position] = rhs
+    kern.band_cholesky_solve(level.factor, gathered)
+    x = rhs.copy()
+    kern.decoupled_solve(level.factor, position, x, np.zeros_like(x))
+    np.testing.assert_array_equal(x, gathered[position])
 
 
 def test_decoupling_refuses_a_matrix_that_couples_dof_kinds() -> None:
