@@ -53,6 +53,7 @@ setup(
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
         (f"share/{PACKAGE}/msg_defs/msg", sorted(glob("msg_defs/msg/*.msg"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
+        (f"share/{PACKAGE}/layouts", sorted(glob("layouts/*"))),  # Foxglove / PlotJuggler layouts
     ],
     install_requires=[
         "numpy",
@@ -63,6 +64,7 @@ setup(
         "mcap",
         "rosbags",
         "tqdm",
+        "matplotlib",  # drill-sim analyze --plot/--report (Agg backend, no display)
         "ros-rclpy[fastrtps]",
         "ros-std-msgs",
         "ros-std-srvs",  # std_srvs/srv/Trigger (~/reset)
@@ -71,7 +73,10 @@ setup(
         "ros-rosgraph-msgs",
         "ros-builtin-interfaces",
     ],
-    extras_require={"test": ["pytest"]},
+    extras_require={
+        "test": ["pytest", "colcon-common-extensions"],  # colcon: test/ros/test_colcon_build.py
+        "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
+    },
     zip_safe=False,
     maintainer="drill_sim developers",
     maintainer_email="dev@example.com",

@@ -68,6 +68,17 @@ def string_msg(text: str) -> Any:
     return typestore().types[t.STRING](data=text)
 
 
+def diagnostics_msg(time_ns: int, name: str, level: int, message: str, values: dict[str, str]) -> Any:
+    """``diagnostic_msgs/DiagnosticArray`` with one status (the node's health)."""
+    types = typestore().types
+    key_value = types["diagnostic_msgs/msg/KeyValue"]
+    status = types["diagnostic_msgs/msg/DiagnosticStatus"](
+        level=int(level), name=name, message=message, hardware_id="drill_sim",
+        values=[key_value(key=k, value=v) for k, v in values.items()],
+    )
+    return types[t.DIAGNOSTIC_ARRAY](header=header(time_ns), status=[status])
+
+
 def drill_state_msg(out: Outputs) -> Any:
     """``drill_sim_msgs/DrillState``: every scalar of the sample."""
     return typestore().types[t.DRILL_STATE](

@@ -9,7 +9,7 @@ Every failure is a one-line :class:`~drill_sim.io.errors.BagError`.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -92,14 +92,21 @@ def _truncated_hint(p: Path) -> str:
     return f"python -m drill_sim.io.recover {p}"
 
 
+#: ``progress(done, total)``: messages read so far and in all (called every few thousand).
+Progress = Callable[[int, int], None]
+_PROGRESS_EVERY = 5000
+
+
 def read_bag(
-    path: str | os.PathLike[str], topics: Iterable[str] | None = None
+    path: str | os.PathLike[str], topics: Iterable[str] | None = None,
+    progress: Progress | None = None,
 ) -> dict[str, TopicSeries]:
     """Read a recording into arrays, keyed by relative topic name (``'drill/state'``).
 
     ``topics`` (relative or qualified names) limits what is read; a requested topic that is
     absent, or whose type this reader cannot tabulate, is a :class:`BagError`. Without it, all
-    topics of known types are read and others are skipped.
+    topics of known types are read and others are skipped. ``progress`` (optional) is told
+    how many messages have been read, for a progress bar on long reads.
     """
     p = resolve_bag(path)
     wanted = None if topics is None else {name.strip("/") for name in topics}
@@ -116,12 +123,14 @@ def read_bag(
             ) from None
         raise BagError(f"{p}: cannot open recording ({text})") from None
     try:
-        return _read_open(reader, p, wanted)
+        return _read_open(reader, p, wanted, progress)
     finally:
         reader.close()
 
 
-def _read_open(reader: AnyReader, p: Path, wanted: set[str] | None) -> dict[str, TopicSeries]:
+def _read_open(
+    reader: AnyReader, p: Path, wanted: set[str] | None, progress: Progress | None = None
+) -> dict[str, TopicSeries]:
     if not reader.connections:
         raise BagError(f"{p}: recording holds no topics")
     conns = []
@@ -144,11 +153,18 @@ def _read_open(reader: AnyReader, p: Path, wanted: set[str] | None) -> dict[str,
     raw: dict[str, tuple[Any, list[int], list[bytes]]] = {}
     for conn in conns:
         raw.setdefault(conn.topic.strip("/"), (conn, [], []))
+    total = sum(int(getattr(c, "msgcount", 0) or 0) for c in conns)
+    done = 0
     try:
         for conn, timestamp, data in reader.messages(connections=conns):
             _, times, blobs = raw[conn.topic.strip("/")]
             times.append(timestamp)
             blobs.append(bytes(data))
+            done += 1
+            if progress is not None and done % _PROGRESS_EVERY == 0:
+                progress(done, max(total, done))
+        if progress is not None:
+            progress(done, max(total, done))
     except Exception as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__
         raise BagError(f"{p}: truncated or corrupt recording ({text})") from None

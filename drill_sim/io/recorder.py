@@ -37,7 +37,7 @@ from drill_sim.stepping.outputs import Outputs
 from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, write_metadata
 from .errors import BagError
-from .messages import float64_msg, outputs_to_messages, seconds_to_ns, serialize, string_msg
+from .messages import diagnostics_msg, float64_msg, outputs_to_messages, seconds_to_ns, serialize, string_msg
 from .messages import typestore
 
 
@@ -196,6 +196,11 @@ class BagRecorder:
         """The resolved configuration, once; flushed at once so even a crash keeps it."""
         self.write_message(t.CONFIG.name, seconds_to_ns(time_s), string_msg(yaml_text))
         self.flush()
+
+    def write_diagnostics(self, time_s: float, name: str, level: int, message: str, values: dict[str, str]) -> None:
+        """The node's health (timing, solver, refused inputs, watchdog) at simulated time ``time_s``."""
+        self.write_message(t.DIAGNOSTICS.name, seconds_to_ns(time_s),
+                           diagnostics_msg(seconds_to_ns(time_s), name, level, message, values))
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS (and the disk if ``fsync``)."""

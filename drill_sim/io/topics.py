@@ -23,6 +23,7 @@ WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 DRILL_STATE = "drill_sim_msgs/msg/DrillState"
 LATERAL_STATE = "drill_sim_msgs/msg/LateralState"
 LATERAL_STATION = "drill_sim_msgs/msg/LateralStation"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 
 WRENCH_FRAME_ID = "bit"
 
@@ -59,6 +60,7 @@ HOOK_LOAD = Topic("hook_load", FLOAT64, Direction.OUTPUT)
 BIT_WRENCH = Topic("bit/wrench", WRENCH_STAMPED, Direction.OUTPUT)
 LATERAL_STATE_TOPIC = Topic("lateral/state", LATERAL_STATE, Direction.OUTPUT)
 CONFIG = Topic("drill_sim/config", STRING, Direction.OUTPUT, latched=True)
+DIAGNOSTICS = Topic("diagnostics", DIAGNOSTIC_ARRAY, Direction.OUTPUT)  # the node's health, ~1 Hz
 
 TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT)
 TOP_DRIVE_TORQUE_CMD = Topic("top_drive/torque_cmd", FLOAT64, Direction.INPUT)
@@ -79,7 +81,7 @@ OUTPUT_TOPICS: tuple[Topic, ...] = (
 #: Command topics the simulator listens to (recorded as they are received).
 INPUT_TOPICS: tuple[Topic, ...] = (TOP_DRIVE_SPEED_CMD, TOP_DRIVE_TORQUE_CMD, HOOK_LOAD_CMD)
 #: Every topic a recording can hold.
-ALL_TOPICS: tuple[Topic, ...] = (*OUTPUT_TOPICS, CONFIG, *INPUT_TOPICS)
+ALL_TOPICS: tuple[Topic, ...] = (*OUTPUT_TOPICS, CONFIG, DIAGNOSTICS, *INPUT_TOPICS)
 
 _BY_NAME = {t.name: t for t in ALL_TOPICS}
 

@@ -114,7 +114,9 @@ class SimNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._publish(self._last_outputs)  # the initial state, t = 0
         if self.mode is st.Mode.REALTIME:
-            self.create_timer(self.publish_period, self._realtime_tick)
+            # ticks at a quarter of the publish period: a step due just after a tick then waits
+            # ~publish_period/4 + timer jitter, well inside the one-period lateness bound
+            self.create_timer(self.publish_period / 4, self._realtime_tick)
         self.get_logger().info(
             f"{self.mode.value} mode, dt {dt * 1e3:g} ms, publishing every {self.publish_period * 1e3:g} ms"
             + (f", control period {self.control_steps * dt * 1e3:g} ms" if self.mode is st.Mode.LOCKSTEP else "")
@@ -183,18 +185,25 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
 
-    def _step(self) -> bool:
-        """One physics step, timed; on a SolverError the last good state stays and False is returned."""
-        start = time.perf_counter()
+    def _run_steps(self, count: int) -> bool:
+        """``count`` physics steps in one :meth:`Simulator.advance` batch, timed.
+
+        On a :class:`SolverError` the simulator keeps its last good state (the steps before the
+        failing one are kept) and False is returned; the error goes to the log and diagnostics.
+        """
+        first, start = self.sim.state.steps, time.perf_counter()
         try:
-            self.sim.step()
+            self.sim.advance(count * self.sim.dt)
         except SolverError as err:
             self.solver_errors += 1
             self.last_error = str(err)
             self.failing = True
             self._warn_throttled("solver", f"solver error, keeping the last good state: {err}")
             return False
-        self.step_times.add(time.perf_counter() - start)
+        finally:
+            done = self.sim.state.steps - first
+            if done:
+                self.step_times.add(time.perf_counter() - start, done)
         self.failing = False
         return True
 
@@ -212,20 +221,21 @@ class SimNode(Node):
             self.realtime = RealtimeClock(self.sim.dt, self.publish_period, self.sim.state.steps)
         rt, sim = self.realtime, self.sim
         now = time.perf_counter()
-        if self.failing:  # retry once per tick, republish the last good state (not recorded again)
-            if not self._step():
+        if self.failing:  # retry one step per tick, republish the last good state (not recorded again)
+            if not self._run_steps(1):
                 self._publish(self._last_outputs, record=False)
                 return
             rt.restart(sim.state.steps)  # recovered: do not sprint to make up the stalled time
         due = rt.due_step(now)
         deadline = now + BATCH_BUDGET_S
         while sim.state.steps < due:
-            if not self._step():
-                break
-            rt.finished(sim.state.steps, time.perf_counter())
-            if sim.state.steps % self.decimation == 0:
+            first = sim.state.steps
+            to_boundary = self.decimation - first % self.decimation
+            ok = self._run_steps(min(due - first, to_boundary))
+            rt.finished(first, sim.state.steps, time.perf_counter())
+            if sim.state.steps % self.decimation == 0 and sim.state.steps != first:
                 self._sample_done(self.publish_period)
-            if time.perf_counter() > deadline:
+            if not ok or time.perf_counter() > deadline:
                 break
         lag = rt.lag(sim.state.steps, time.perf_counter())
         if lag > LAG_WARN_S:
@@ -234,20 +244,18 @@ class SimNode(Node):
 
     def advance_period(self) -> bool:
         """Fast mode: one publish period of steps, then publish (False if the solver failed)."""
-        for _ in range(self.decimation):
-            if not self._step():
-                self._publish(self._last_outputs, record=False)
-                return False
+        if not self._run_steps(self.decimation):
+            self._publish(self._last_outputs, record=False)
+            return False
         self._sample_done(self.publish_period)
         return True
 
     def advance_control_periods(self, periods: int) -> tuple[bool, str]:
         """Lockstep: ``periods`` control periods, publishing after each."""
         for _ in range(max(1, periods)):
-            for _ in range(self.control_steps):
-                if not self._step():
-                    self._publish(self._last_outputs, record=False)
-                    return False, self.last_error
+            if not self._run_steps(self.control_steps):
+                self._publish(self._last_outputs, record=False)
+                return False, self.last_error
             self._sample_done(self.control_steps * self.sim.dt)
         return True, f"advanced {max(1, periods)} control period(s)"
 
@@ -311,6 +319,10 @@ class SimNode(Node):
         )
         status = diag.status(self.get_fully_qualified_name(), health, LAG_WARN_S)
         self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
+        if self.recorder is not None:  # the bag shows refusals, watchdog trips and solver trouble too
+            self.recorder.write_diagnostics(self.now_s(), status.name, int.from_bytes(status.level, "little")
+                                            if isinstance(status.level, bytes) else int(status.level),
+                                            status.message, {kv.key: kv.value for kv in status.values})
 
     def health_summary(self) -> str:
         p50, p99, pmax = self.step_times.percentiles()

@@ -7,6 +7,7 @@ real time reached it (start + k·Δt): its sample then reaches subscribers notic
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 
@@ -20,9 +21,10 @@ class StepTimes:
         self._times: deque[float] = deque(maxlen=size)
         self.total_steps = 0
 
-    def add(self, seconds: float) -> None:
-        self._times.append(seconds)
-        self.total_steps += 1
+    def add(self, seconds: float, steps: int = 1) -> None:
+        """``steps`` steps that took ``seconds`` together (one batch: each gets the mean)."""
+        self._times.extend([seconds / steps] * steps)
+        self.total_steps += steps
 
     def percentiles(self, qs: tuple[float, ...] = (50, 99, 100)) -> tuple[float, ...]:
         if not self._times:
@@ -52,9 +54,11 @@ class RealtimeClock:
         """Seconds the simulation is behind the wall clock (negative: ahead)."""
         return now - (self.wall_start + (step - self.start_step) * self.dt)
 
-    def finished(self, step: int, now: float) -> None:
-        if self.lag(step, now) > self.late_after:
-            self.late_steps += 1
+    def finished(self, first: int, last: int, now: float) -> None:
+        """Steps ``first+1 .. last`` were completed at wall time ``now``; count the late ones."""
+        # step k is late if now - (wall_start + (k - start_step)·dt) > late_after
+        late_below = self.start_step + (now - self.wall_start - self.late_after) / self.dt
+        self.late_steps += max(0, min(last, math.ceil(late_below) - 1) - first)
 
 
 class RateMeter:
@@ -70,7 +74,6 @@ class RateMeter:
         if now > self._wall:
             self.window = (sim_time - self._sim) / (now - self._wall)
         self._wall, self._sim = now, sim_time
-        self._last = sim_time
 
     def overall(self, sim_time: float) -> float:
         wall = time.perf_counter() - self._wall0

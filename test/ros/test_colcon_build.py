@@ -23,9 +23,9 @@ REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 COLCON = VENV / "bin" / "colcon"
 
-# Not part of the drill_sim package sources.
-_SKIP = {".venv", ".git", ".ci", "build", "install", "log", "runs", "test", "scripts",
-         "__pycache__", ".pytest_cache"}
+# Top-level entries of the checkout that are not part of the drill_sim package sources.
+_SKIP_TOP = {".venv", ".git", ".ci", ".pytest_cache", "build", "install", "log", "runs", "test",
+             "scripts"}
 
 
 def _missing() -> str | None:
@@ -38,8 +38,10 @@ def _missing() -> str | None:
 
 def _ignore(directory: str, names: list[str]) -> set[str]:
     here = Path(directory)
-    skipped = {n for n in names if n in _SKIP or n.endswith(".egg-info")}
-    if here == REPO / "msg_defs":  # drill_sim's setup.py needs msg_defs/msg only
+    skipped = {n for n in names if n == "__pycache__" or n.endswith(".egg-info")}
+    if here == REPO:
+        skipped |= _SKIP_TOP & set(names)
+    elif here == REPO / "msg_defs":  # drill_sim's setup.py needs msg_defs/msg only
         skipped |= {n for n in names if n != "msg"}
     return skipped
 
