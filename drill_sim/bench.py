@@ -9,7 +9,9 @@ Figures, not assertions (targets live in the README, next to the figures this pr
   node-major matrix (half-bandwidth 11), measured in the same run: how close a whole step is
   to the linear algebra an implicit step cannot avoid;
 * time to the first step with a warm and with a cold numba cache (separate processes);
-* peak memory (resident set) of this process.
+* peak memory (resident set) of this process;
+* with ``--node``: the ROS 2 node in ``realtime`` mode (late steps per 10 000) and in ``fast``
+  mode with recording against the headless simulator (:mod:`drill_sim.ros.bench`).
 
 Each case runs from the static equilibrium at 9 rad/s, the drive speed of the regular
 stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-up.
@@ -103,7 +105,8 @@ def fitted_exponent(figures: list[MeshFigure]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def run(config_path: str | None, seconds: float, counts: tuple[int, ...]) -> dict:
+def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_realtime_s: float | None = None,
+        node_fast_s: float = 20.0) -> dict:
     base = config_module.load(config_path)
     startup_seconds(False, config_path)  # make sure the cache is warm before timing it
     figures = {
@@ -117,6 +120,10 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...]) -> dic
     }
     figures["exponent"] = fitted_exponent([MeshFigure(**m) for m in figures["meshes"]])
     figures["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    if node_realtime_s is not None:
+        from drill_sim.ros import bench as node_bench
+
+        figures["node"] = node_bench.run(node_realtime_s, node_fast_s, config_path)
     return figures
 
 
@@ -151,4 +158,8 @@ def report(figures: dict) -> str:
         f"start-up to first step: warm cache {figures['startup_warm_s']:.2f} s, cold cache {figures['startup_cold_s']:.1f} s",
         f"peak memory: {figures['peak_memory_mib']:.0f} MiB",
     ]
+    if figures.get("node"):
+        from drill_sim.ros import bench as node_bench
+
+        lines += ["", *node_bench.report(figures["node"])]
     return "\n".join(lines)

@@ -185,6 +185,17 @@ class BagRecorder:
                 self._write_locked(name, time_ns, data)
             self._maybe_flush_locked()
 
+    def write_serialized(self, time_ns: int, messages: list[tuple[str, bytes]]) -> None:
+        """Messages already in CDR (e.g. by ``rclpy.serialization.serialize_message``), by topic name.
+
+        The ROS node serialises what it publishes once, in C, instead of twice: the cheapest
+        way to record at the publish rate.
+        """
+        with self._lock:
+            for name, data in messages:
+                self._write_locked(t.topic(name).name, time_ns, data)
+            self._maybe_flush_locked()
+
     def write_command(self, topic: str | t.Topic, time_s: float, value: float) -> None:
         """A command received on one of :data:`~drill_sim.io.topics.INPUT_TOPICS`."""
         name = topic.name if isinstance(topic, t.Topic) else topic

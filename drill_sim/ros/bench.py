@@ -1,6 +1,5 @@
-"""Benchmark of the node: ``python -m drill_sim.ros.bench [--duration 60] [--fast-duration 20]``.
+"""Node figures of ``drill-sim bench --node``: three runs on the same rig.
 
-Three runs on the same rig (default: the installed ``config/default.yaml``):
 
 1. ``realtime`` node for ``--duration`` wall seconds (not recorded): real-time factor, late
    steps per 10 000 (a step finished more than one publish period after real time reached
@@ -42,7 +41,8 @@ def _percentiles(node: SimNode) -> str:
     return f"p50 {p50 * 1e3:.3f} ms, p99 {p99 * 1e3:.3f} ms, p99.9 {p999 * 1e3:.3f} ms, max {pmax * 1e3:.3f} ms"
 
 
-def bench_realtime(duration: float, config: str, overrides: list[str]) -> None:
+def bench_realtime(duration: float, config: str, overrides: list[str]) -> dict:
+    """``realtime`` node for ``duration`` wall seconds, not recorded."""
     node = _node("realtime", "none", config, overrides)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -54,19 +54,25 @@ def bench_realtime(duration: float, config: str, overrides: list[str]) -> None:
         rt = node.realtime
         steps = node.step_times.total_steps
         late = rt.late_steps if rt else 0
-        lag = rt.lag(node.sim.state.steps, time.perf_counter()) if rt else float("nan")
-        print(f"realtime  {wall:.1f} s wall, {node.now_s():.3f} s simulated: real-time factor {node.now_s() / wall:.3f}")
-        print(f"          {steps} steps of {node.sim.dt * 1e3:g} ms, late {late} ({1e4 * late / max(steps, 1):.1f} per "
-              f"10 000), lag at end {lag * 1e3:.1f} ms")
-        print(f"          step time {_percentiles(node)}")
-        print(f"          refactorisations {node.sim.state.refactorisations}, substeps {node.sim.state.substeps}")
+        p50, p99, p999, pmax = node.step_times.percentiles((50, 99, 99.9, 100))
+        return {
+            "wall_s": wall,
+            "simulated_s": node.now_s(),
+            "real_time_factor": node.now_s() / wall,
+            "steps": steps,
+            "late_steps": late,
+            "late_per_10000": 1e4 * late / max(steps, 1),
+            "lag_at_end_ms": 1e3 * (rt.lag(node.sim.state.steps, time.perf_counter()) if rt else float("nan")),
+            "batch_time_ms": {"p50": p50 * 1e3, "p99": p99 * 1e3, "p99.9": p999 * 1e3, "max": pmax * 1e3},
+        }
     finally:
         executor.remove_node(node)
         node.close()
         node.destroy_node()
 
 
-def bench_fast(sim_seconds: float, config: str, overrides: list[str]) -> float:
+def bench_fast(sim_seconds: float, config: str, overrides: list[str]) -> dict:
+    """``fast`` node recording to a temporary bag for ``sim_seconds`` simulated seconds."""
     with tempfile.TemporaryDirectory() as tmp:
         node = _node("fast", str(Path(tmp) / "bench.mcap"), config, overrides)
         executor = SingleThreadedExecutor()
@@ -82,13 +88,11 @@ def bench_fast(sim_seconds: float, config: str, overrides: list[str]) -> float:
             node.close()
             node.destroy_node()
         size = sum(f.stat().st_size for f in Path(tmp).rglob("*") if f.is_file())
-    rtf = sim_seconds / wall
-    print(f"fast      {sim_seconds:g} s simulated in {wall:.2f} s with recording ({size / 1e6:.1f} MB bag): "
-          f"real-time factor {rtf:.2f}")
-    return rtf
+    return {"simulated_s": sim_seconds, "wall_s": wall, "real_time_factor": sim_seconds / wall, "bag_mb": size / 1e6}
 
 
-def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> float:
+def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> dict:
+    """The Simulator alone, stepped per publish period with ``outputs()``: no ROS, no bag."""
     from drill_sim import config as cfg
 
     sim = Simulator(cfg.load(config or None, overrides))
@@ -98,33 +102,42 @@ def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> flo
         sim.advance(period)
         sim.outputs()
     wall = time.perf_counter() - start
-    rtf = sim_seconds / wall
-    print(f"headless  {sim_seconds:g} s simulated in {wall:.2f} s (Simulator alone): real-time factor {rtf:.2f}")
-    return rtf
+    return {"simulated_s": sim_seconds, "wall_s": wall, "real_time_factor": sim_seconds / wall}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m drill_sim.ros.bench", description=__doc__.split("\n")[0])
-    parser.add_argument("--duration", type=float, default=60.0, help="realtime run, wall seconds (default 60)")
-    parser.add_argument("--fast-duration", type=float, default=20.0, help="fast/headless runs, simulated s (20)")
-    parser.add_argument("--config", default="", help="rig YAML (default: config/default.yaml)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--skip-realtime", action="store_true")
-    args = parser.parse_args(argv)
-    config = args.config or str(st.default_config_path() or "")
+def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict:
+    """All three, in one ROS context; ``realtime_seconds`` 0 skips the realtime run."""
+    config = config or str(st.default_config_path() or "")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    print(f"rig: {config or 'built-in defaults'} {' '.join(args.overrides)}")
     rclpy.init()
     try:
-        if not args.skip_realtime:
-            bench_realtime(args.duration, config, args.overrides)
-        fast = bench_fast(args.fast_duration, config, args.overrides)
-        headless = bench_headless(args.fast_duration, config, args.overrides)
-        print(f"node overhead (fast with recording vs headless): {100 * (1 - fast / headless):.0f} % of the throughput")
+        figures = {"realtime": bench_realtime(realtime_seconds, config, []) if realtime_seconds > 0 else None}
+        figures["fast_recording"] = bench_fast(fast_seconds, config, [])
+        figures["headless"] = bench_headless(fast_seconds, config, [])
     finally:
         rclpy.try_shutdown()
-    return 0
+    figures["fast_over_headless"] = (figures["fast_recording"]["real_time_factor"]
+                                     / figures["headless"]["real_time_factor"])
+    return figures
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def report(figures: dict) -> list[str]:
+    lines = []
+    rt = figures["realtime"]
+    if rt is not None:
+        b = rt["batch_time_ms"]
+        lines += [
+            f"realtime node   {rt['wall_s']:.0f} s wall: RTF {rt['real_time_factor']:.3f}, late steps "
+            f"{rt['late_steps']} of {rt['steps']} ({rt['late_per_10000']:.1f} per 10 000), lag at end "
+            f"{rt['lag_at_end_ms']:.1f} ms",
+            f"                batch time p50 {b['p50']:.2f} ms, p99 {b['p99']:.2f} ms, p99.9 {b['p99.9']:.2f} ms, "
+            f"max {b['max']:.1f} ms",
+        ]
+    f, h = figures["fast_recording"], figures["headless"]
+    lines += [
+        f"fast node       recording: RTF {f['real_time_factor']:.2f} ({f['bag_mb']:.1f} MB bag for "
+        f"{f['simulated_s']:g} s)",
+        f"headless        same rig, per publish period: RTF {h['real_time_factor']:.2f}",
+        f"fast/headless   {100 * figures['fast_over_headless']:.0f} %",
+    ]
+    return lines

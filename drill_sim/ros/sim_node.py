@@ -45,6 +45,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray
@@ -56,6 +57,7 @@ from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError, SolverError
 from drill_sim.io import topics as t
 from drill_sim.io.errors import BagError
+from drill_sim.io.messages import seconds_to_ns
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
 from drill_sim.ros import diagnostics as diag
@@ -167,13 +169,20 @@ class SimNode(Node):
     def _publish(self, out: Outputs, record: bool = True) -> None:
         if self._clock_pub is not None:
             self._clock_pub.publish(conv.clock(out.time))
-        for name, msg in conv.scalar_messages(out).items():
+        messages = conv.scalar_messages(out)
+        for name, msg in messages.items():
             self._scalar_pubs[name].publish(msg)
         if self._custom is not None:
-            self._lateral_pub.publish(conv.lateral_state(self._custom[0], out))
-            self._state_pub.publish(conv.drill_state(self._custom[0], out))
+            messages[t.LATERAL_STATE_TOPIC.name] = conv.lateral_state(self._custom[0], out)
+            messages[t.DRILL_STATE_TOPIC.name] = conv.drill_state(self._custom[0], out)
+            self._lateral_pub.publish(messages[t.LATERAL_STATE_TOPIC.name])
+            self._state_pub.publish(messages[t.DRILL_STATE_TOPIC.name])
         if record and self.recorder is not None:
-            self.recorder.write_outputs(out)
+            if self._custom is not None:  # what was published, serialised once in C
+                self.recorder.write_serialized(seconds_to_ns(out.time),
+                                               [(name, serialize_message(msg)) for name, msg in messages.items()])
+            else:
+                self.recorder.write_outputs(out)
         self.published += 1
         self._awaiting_command = True
 
