@@ -74,7 +74,7 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        "test": ["pytest", "colcon-common-extensions"],  # colcon: test/ros/test_colcon_build.py
+        "test": ["pytest", "colcon-common-extensions", "pyarrow"],  # colcon: test_colcon_build; pyarrow: parquet export
         "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
     },
     zip_safe=False,

@@ -204,3 +204,116 @@ def stick_slip_period(
     onsets = stick_onsets(time, bit_speed, threshold, min_duration)
     onset_period = float(np.mean(np.diff(onsets))) if onsets.size >= 2 else math.nan
     return StickSlipPeriod(spectral_period(time, bit_speed), onset_period, int(onsets.size))
+
+
+# -- cycles, drilling efficiency, lateral motion ------------------------------------------
+
+
+def cycle_onsets(
+    time: np.ndarray, bit_speed: np.ndarray, threshold: float = DEFAULT_THRESHOLD, release: float = 0.0,
+    min_duration: float = 0.0,
+) -> np.ndarray:
+    """Starts [s] of stick-slip cycles: stick onsets that follow a real slip.
+
+    A stuck bit held by the stick spring rattles across the threshold; each rattle is a stick
+    onset (:func:`stick_onsets`) but not a new cycle. An onset starts a cycle only if, since
+    the previous stick phase ended (or the record began), the bit speed reached ``release``
+    [rad/s]; with ``release <= threshold`` every onset counts. A stick under way at
+    ``time[0]`` is not an onset.
+    """
+    t, x = _arrays(time, bit_speed)
+    intervals = stick_intervals(time, bit_speed, threshold, min_duration)
+    if t.size == 0 or intervals.shape[0] == 0:
+        return np.zeros(0)
+    onsets = []
+    previous_end = float(t[0])
+    for start, end in intervals:
+        if start > t[0]:
+            lo = int(np.searchsorted(t, previous_end, "left"))
+            hi = int(np.searchsorted(t, start, "right"))
+            peak = float(np.max(x[lo:hi])) if hi > lo else -math.inf
+            if release <= threshold or peak >= release:
+                onsets.append(float(start))
+        previous_end = float(end)
+    return np.asarray(onsets, dtype=np.float64)
+
+
+def stick_cycles(
+    time: np.ndarray, bit_speed: np.ndarray, threshold: float = DEFAULT_THRESHOLD, release: float = 0.0,
+    min_duration: float = 0.0,
+) -> int:
+    """Number of stick-slip cycles: :func:`cycle_onsets` (each begins one stick-then-slip cycle)."""
+    return int(cycle_onsets(time, bit_speed, threshold, release, min_duration).size)
+
+
+def cycle_periods(
+    time: np.ndarray, bit_speed: np.ndarray, threshold: float = DEFAULT_THRESHOLD, release: float = 0.0,
+    min_duration: float = 0.0,
+) -> np.ndarray:
+    """Cycle-to-cycle periods [s]: the times between successive :func:`cycle_onsets`."""
+    return np.diff(cycle_onsets(time, bit_speed, threshold, release, min_duration))
+
+
+def mechanical_specific_energy(
+    wob: np.ndarray, tob: np.ndarray, bit_speed: np.ndarray, rop: np.ndarray, bit_radius: float
+) -> float:
+    """Teale's mechanical specific energy [Pa = J/m³] over a record.
+
+    MSE = mean(WOB)/A + mean(Ω_b·TOB) / (A·mean(ROP)), A = π a²: the work done on the rock per
+    unit volume drilled (thrust term + rotary term), taken as a ratio of means so that stick
+    phases (ROP = 0) do not make it infinite. ``nan`` if the radius is unknown or nothing was
+    drilled (mean ROP <= 0).
+    """
+    w, q, om, v = (np.asarray(a, dtype=np.float64) for a in (wob, tob, bit_speed, rop))
+    if not math.isfinite(bit_radius) or bit_radius <= 0 or w.size == 0:
+        return math.nan
+    mean_rop = float(np.mean(v))
+    if not math.isfinite(mean_rop) or mean_rop <= 0:
+        return math.nan
+    area = math.pi * bit_radius**2
+    return float(np.mean(w)) / area + float(np.mean(om * q)) / (area * mean_rop)
+
+
+def contact_fraction(contact_force: np.ndarray) -> float:
+    """Fraction of samples with a wall contact force > 0 (``nan`` with no samples)."""
+    f = np.asarray(contact_force, dtype=np.float64)
+    f = f[np.isfinite(f)]
+    return float(np.mean(f > 0.0)) if f.size else math.nan
+
+
+@dataclass(frozen=True)
+class Whirl:
+    """Whirl of one station's orbit (y, z) about its mean position."""
+
+    direction: str  # "forward", "backward" or "undetermined"
+    revolutions: float  # net orbit revolutions over the record (+: with the drilling rotation)
+    ratio: float  # mean orbit angular speed / mean drive speed (nan without a drive speed)
+
+
+def whirl(
+    time: np.ndarray, y: np.ndarray, z: np.ndarray, drive_speed: float = math.nan,
+    min_revolutions: float = 2.0, min_radius: float = 1e-5,
+) -> Whirl:
+    """Whirl direction from the orbit's net winding about its mean position.
+
+    Convention: x runs down the string, y up, z across the hole (right-handed), and the
+    drilling rotation is positive about +x, i.e. from +y towards +z; an orbit angle
+    atan2(z, y) that grows is *forward* whirl (with the rotation), one that shrinks is
+    *backward* whirl. It can be told only when the orbit winds at least ``min_revolutions``
+    times around its centre at a mean radius >= ``min_radius`` [m]; otherwise (a pipe
+    lying on the wall, noise, a pendulum-like swing) it is ``undetermined``.
+    """
+    t, yy, zz = (np.asarray(a, dtype=np.float64) for a in (time, y, z))
+    ok = np.isfinite(yy) & np.isfinite(zz)
+    t, yy, zz = t[ok], yy[ok], zz[ok]
+    if t.size < 3 or t[-1] <= t[0]:
+        return Whirl("undetermined", math.nan, math.nan)
+    dy, dz = yy - np.mean(yy), zz - np.mean(zz)
+    radius = np.hypot(dy, dz)
+    phi = np.unwrap(np.arctan2(dz, dy))
+    revolutions = float((phi[-1] - phi[0]) / (2.0 * math.pi))
+    rate = (phi[-1] - phi[0]) / (t[-1] - t[0])
+    ratio = float(rate / drive_speed) if math.isfinite(drive_speed) and drive_speed != 0 else math.nan
+    if float(np.mean(radius)) < min_radius or abs(revolutions) < min_revolutions:
+        return Whirl("undetermined", revolutions, ratio)
+    return Whirl("forward" if revolutions > 0 else "backward", revolutions, ratio)

@@ -1,4 +1,4 @@
-"""The ``drill-sim`` command: run, modes, params, bag recover.
+"""The ``drill-sim`` command: run, modes, params, analyze, replay, resim, bag recover/export.
 
 User errors (a bad config, ``--set``, schedule, recording path) are one line on stderr,
 ``drill-sim: error: <message>``, and exit code 2, never a traceback: the message already names
@@ -94,7 +94,24 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=_positive_int, nargs="*", default=[100, 300, 1000, 3000], metavar="N",
                        help="element counts of the scaling study (default 100 300 1000 3000)")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON (for tracking)")
+    bench.add_argument("--node", action="store_true", help="also the ROS 2 node: realtime late steps, fast-mode overhead")
+    bench.add_argument("--realtime-seconds", type=_positive_seconds, default=60.0, metavar="S",
+                       help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
+    bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",
+                       help="simulated seconds of the fast-mode and headless comparison (default 20)")
     bench.set_defaults(handler=_cmd_bench)
+
+    pub = sub.add_parser("pub", help="send a command to a running sim_node (no ROS install needed)")
+    pub.add_argument("topic", help="top_drive/speed_cmd [rad/s], top_drive/torque_cmd [N·m] or hook_load_cmd [N]")
+    pub.add_argument("value", type=float)
+    pub.add_argument("--ns", default="/", help="the node's namespace (default /)")
+    pub.add_argument("--repeat", type=_positive_int, default=1, help="publish N times at 10 Hz (default 1)")
+    pub.set_defaults(handler=_cmd_pub)
+    echo = sub.add_parser("echo", help="print a running sim_node's output topic (Float64 topics, drill/state)")
+    echo.add_argument("topic", help="e.g. bit/rpm, bit/wob, drill/state")
+    echo.add_argument("--ns", default="/", help="the node's namespace (default /)")
+    echo.add_argument("--count", type=int, default=0, help="stop after N messages (default: until Ctrl-C)")
+    echo.set_defaults(handler=_cmd_echo)
 
     bag = sub.add_parser("bag", help="recording utilities")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser, metavar="ACTION")
@@ -102,6 +119,59 @@ def build_parser() -> argparse.ArgumentParser:
     recover.add_argument("path", help="bag directory, its .mcap, or the --out path of the run")
     recover.add_argument("--keep-original", action="store_true", help="keep the cut file as *.mcap.truncated")
     recover.set_defaults(handler=_cmd_recover)
+    export = bag_sub.add_parser("export", help="write each topic of a recording as a CSV or Parquet file")
+    export.add_argument("path", help="bag directory or its .mcap")
+    kind = export.add_mutually_exclusive_group(required=True)
+    kind.add_argument("--csv", dest="format", action="store_const", const="csv", help="CSV files")
+    kind.add_argument("--parquet", dest="format", action="store_const", const="parquet",
+                      help="Parquet files (needs pyarrow: pip install 'drill_sim[export]')")
+    export.add_argument("--out", metavar="DIR", help="output directory (default <bag>-export beside the bag)")
+    export.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    export.set_defaults(handler=_cmd_export)
+
+    analyze = sub.add_parser("analyze", help="stick-slip, drilling and lateral metrics of recordings (several: side by side)")
+    analyze.add_argument("bags", nargs="+", metavar="BAG", help="bag directories or .mcap files")
+    analyze.add_argument("--json", nargs="?", const="-", metavar="FILE", help="JSON to FILE (or stdout)")
+    analyze.add_argument("--csv", nargs="?", const="-", metavar="FILE", help="CSV (long format) to FILE (or stdout)")
+    analyze.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR (one subdirectory per bag if several)")
+    analyze.add_argument("--report", metavar="FILE.html", help="one HTML page with the table(s) and every figure")
+    analyze.add_argument("--window", type=_positive_seconds, default=10.0, metavar="S", help="rolling window length (default 10 s)")
+    analyze.add_argument("--step", type=_positive_seconds, metavar="S", help="rolling window step (default window/2)")
+    analyze.add_argument("--threshold", type=_positive_seconds, metavar="RAD_S",
+                         help="stick speed threshold [rad/s] (default: the recorded output.stick_speed, else 0.1)")
+    analyze.add_argument("--min-stick", type=float, default=0.02, metavar="S",
+                         help="stick phases shorter than this are not counted as cycles (default 0.02 s)")
+    analyze.add_argument("--bit-radius", type=_positive_seconds, metavar="M", help="bit radius for MSE when no config was recorded")
+    analyze.add_argument("--map", dest="topic_map", action="append", default=[], metavar="ROLE=TOPIC",
+                         help="read a signal from another topic, e.g. --map bit_rpm=/rig/bit_rpm (roles: "
+                              "state, lateral, bit_rpm, wob, tob, wrench, top_drive_speed, top_drive_torque, hook_load, config)")
+    analyze.add_argument("--topic-map", dest="topic_map_file", metavar="FILE", help="YAML mapping role: topic")
+    analyze.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    analyze.set_defaults(handler=_cmd_analyze)
+
+    replay = sub.add_parser("replay", help="republish a recording on ROS 2 with its timing and /clock")
+    replay.add_argument("path", metavar="BAG", help="bag directory or .mcap")
+    replay.add_argument("--rate", type=_positive_seconds, default=1.0, metavar="X", help="speed factor (default 1: real time)")
+    replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    replay.add_argument("--no-clock", dest="clock", action="store_false", help="do not publish /clock")
+    replay.add_argument("--delay", type=float, default=1.0, metavar="S",
+                        help="wait before the first message so subscribers discover the publishers (default 1 s)")
+    replay.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
+                        help="first wait up to S seconds until every topic has a subscriber (default 0: do not wait)")
+    replay.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    replay.set_defaults(handler=_cmd_replay)
+
+    resim = sub.add_parser("resim", help="re-simulate a recording's commands and report the differences")
+    resim.add_argument("path", metavar="BAG", help="bag directory or .mcap")
+    resim.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
+                       help="override one value of the recorded config (repeatable)")
+    resim.add_argument("--tolerance", type=float, default=1e-6, metavar="REL",
+                       help="largest error allowed, relative to each field's peak (default 1e-6); exit 1 beyond")
+    resim.add_argument("--out", metavar="PATH", help="also record the new run here")
+    resim.add_argument("--overwrite", action="store_true", help="replace an existing recording at --out")
+    resim.add_argument("--json", action="store_true", help="print the errors as JSON")
+    resim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    resim.set_defaults(handler=_cmd_resim)
     return parser
 
 
@@ -250,6 +320,132 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_text(target: str, text: str) -> None:
+    if target == "-":
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    else:
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        Path(target).write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from drill_sim.analysis import report, rundata, windows
+
+    topic_map = rundata.parse_topic_map(args.topic_map, args.topic_map_file)
+    progress = args.progress and sys.stderr.isatty()
+    analyses = []
+    for bag in args.bags:
+        run = rundata.from_bag(bag, topic_map, threshold=args.threshold, bit_radius=args.bit_radius, progress=progress)
+        analyses.append(windows.analyze(run, args.window, args.step, args.min_stick))
+    figures: dict[str, list[Path]] = {}
+    if args.plot or args.report:
+        import tempfile
+
+        from drill_sim.analysis.compare import unique_names
+        from drill_sim.analysis.plots import write_figures
+
+        names = unique_names(analyses)
+        base = Path(args.plot) if args.plot else Path(tempfile.mkdtemp(prefix="drill-sim-plots-"))
+        for name, a in zip(names, analyses):
+            figures[name] = write_figures(a.run, base / name if len(analyses) > 1 else base)
+    if args.report:
+        _write_text(args.report, report.to_html(analyses, figures))
+        if not args.plot:
+            import shutil
+
+            shutil.rmtree(next(iter(figures.values()))[0].parent if len(analyses) == 1 else base, ignore_errors=True)
+    to_stdout = args.json == "-" or args.csv == "-"
+    if args.json:
+        _write_text(args.json, report.to_json(analyses))
+    if args.csv:
+        _write_text(args.csv, report.to_csv(analyses))
+    if not to_stdout:
+        print(report.text(analyses))
+        if args.plot:
+            print(f"\nfigures: {sum(len(v) for v in figures.values())} PNG files in {args.plot}")
+        if args.report:
+            print(f"report: {args.report}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from drill_sim.io.reader import resolve_bag
+    from drill_sim.playback.export import export
+
+    bag = resolve_bag(args.path)
+    directory = bag if bag.is_dir() else bag.parent
+    out = Path(args.out) if args.out else directory.with_name(directory.name + "-export")
+    files = export(bag, out, args.format, args.topics)
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from drill_sim.playback.replay import replay
+
+    stop = {"flag": False}
+    import signal
+
+    def handler(signum, frame):  # noqa: ANN001
+        if stop["flag"]:
+            raise KeyboardInterrupt
+        stop["flag"] = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    previous_term = signal.signal(signal.SIGTERM, handler)
+    try:
+        stats = replay(args.path, args.rate, args.topics, args.clock, args.delay,
+                       should_stop=lambda: stop["flag"], progress=args.progress and sys.stderr.isatty(),
+                       wait_subscribers=args.wait_subscribers)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
+    print(f"replayed {stats.published} messages on {len(stats.topics)} topics in {stats.duration:.3f} s "
+          f"(worst lateness {1e3 * stats.lateness_max:.1f} ms)" + ("; stopped early" if stats.stopped else ""))
+    return 130 if stats.stopped else 0
+
+
+def _cmd_resim(args: argparse.Namespace) -> int:
+    from drill_sim.playback.resim import format_result, resim
+
+    result = resim(args.path, args.overrides, args.out, progress=args.progress, overwrite=args.overwrite)
+    if args.json:
+        print(json.dumps({
+            "ok": result.ok(args.tolerance), "tolerance": args.tolerance, "duration": result.duration,
+            "samples": result.samples, "notes": result.notes,
+            "errors": [{"field": e.field, "max_abs": e.max_abs, "rms": e.rms, "peak": e.scale,
+                        "relative": e.relative if math.isfinite(e.relative) else None} for e in result.errors],
+        }, indent=2))
+    else:
+        print(format_result(result, args.tolerance))
+    return 0 if result.ok(args.tolerance) else 1
+
+
+def _cmd_pub(args: argparse.Namespace) -> int:
+    from drill_sim.ros import tools
+
+    _known_topic(args.topic)
+    tools.publish(args.topic, args.value, args.ns, args.repeat)
+    return 0
+
+
+def _cmd_echo(args: argparse.Namespace) -> int:
+    from drill_sim.ros import tools
+
+    _known_topic(args.topic)
+    tools.echo(args.topic, args.ns, args.count)
+    return 0
+
+
+def _known_topic(name: str) -> None:
+    from drill_sim.io import topics
+
+    try:
+        topics.topic(name)
+    except KeyError as err:
+        raise _UserError(str(err).strip("'\"")) from None
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -257,7 +453,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if args.config is not None:
         _load_config(argparse.Namespace(config=args.config, overrides=[]))  # a bad file fails in one line
-    figures = bench.run(args.config, args.seconds, tuple(args.elements))
+    figures = bench.run(args.config, args.seconds, tuple(args.elements),
+                        args.realtime_seconds if args.node else None, args.fast_seconds)
     print(bench.report(figures))
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))

@@ -1,0 +1,107 @@
+"""``drill-sim replay`` republishes every recorded message with its timing (needs rclpy + drill_sim_msgs).
+
+Tolerance: each message arrives within 50 ms of its recorded offset from the first message
+(scaled by --rate), by the middleware's receive stamps in a subscriber on a private ROS domain.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+import rclpy  # noqa: E402,F401  (the replay needs ROS 2, which the test setup installs)
+import drill_sim_msgs.msg  # noqa: E402,F401
+
+from drill_sim.io.reader import read_bag  # noqa: E402
+
+TOLERANCE = 0.05  # s
+
+
+def _receiver(times: list[float]):
+    """Callback keeping the middleware's receive time [s], not when Python got round to it."""
+
+    def callback(msg, info) -> None:
+        times.append(info["received_timestamp"] * 1e-9)
+
+    return callback
+
+
+def test_replay_republishes_every_message_on_time(recorded, tmp_path) -> None:
+    import rclpy
+    from drill_sim_msgs.msg import DrillState, LateralState
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64, String
+
+    bag, _, _ = recorded
+    series = {k: v for k, v in read_bag(bag).items() if len(v)}
+    types = {"drill/state": DrillState, "lateral/state": LateralState, "bit/wrench": WrenchStamped,
+             "drill_sim/config": String}
+    domain = random.SystemRandom().randint(1, 200)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = Node("replay_test", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    got: dict[str, list[float]] = defaultdict(list)
+    for name, s in series.items():
+        latched = name == "drill_sim/config"
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        node.create_subscription(types.get(name, Float64), "/" + name, _receiver(got[name]), qos)
+    clocks: list[int] = []
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    rate = 2.0
+    proc = subprocess.Popen([sys.executable, "-m", "drill_sim", "replay", str(bag), "--rate", str(rate),
+                             "--wait-subscribers", "15", "--delay", "0.5", "--no-progress"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT)
+    expected = {name: len(s) for name, s in series.items()}
+    try:
+        deadline = time.monotonic() + 30
+        while proc.poll() is None or any(len(got[n]) < k for n, k in expected.items()):
+            ex.spin_once(timeout_sec=0.01)
+            if time.monotonic() > deadline:
+                break
+        out = proc.communicate(timeout=10)[0].decode()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert proc.returncode == 0, out
+    assert {n: len(got[n]) for n in expected} == expected, out
+    first_log = min(int(s.time_ns[0]) for s in series.values())
+    first_wall = min(v[0] for v in got.values())
+    worst = 0.0
+    for name, s in series.items():
+        if name == "drill_sim/config":
+            continue  # latched, may arrive again on late joining; its offset is 0 anyway
+        offsets = (s.time_ns - first_log) * 1e-9 / rate
+        arrived = [w - first_wall for w in got[name]]
+        worst = max(worst, max(abs(a - o) for a, o in zip(arrived, offsets)))
+    assert worst < TOLERANCE, f"worst timing error {worst * 1e3:.1f} ms"
+    assert clocks and clocks == sorted(clocks) and clocks[-1] == max(int(s.time_ns[-1]) for s in series.values())
+
+
+def test_replay_topic_filter_and_errors(recorded, capsys) -> None:
+    from drill_sim.cli.main import main
+
+    bag, _, _ = recorded
+    assert main(["replay", str(bag), "--topics", "/nope"]) == 2
+    assert "topics not in recording" in capsys.readouterr().err
+    assert main(["replay", str(Path(bag).parent / "missing")]) == 2
