@@ -79,25 +79,42 @@ def diagnostics_msg(time_ns: int, name: str, level: int, message: str, values: d
     return types[t.DIAGNOSTIC_ARRAY](header=header(time_ns), status=[status])
 
 
+def drill_state_fields(out: Outputs) -> dict[str, Any]:
+    """The ``DrillState`` fields of a sample but the header: one mapping for rosbags and rclpy."""
+    return {
+        "bit_speed": float(out.bit_speed),
+        "bit_rpm": float(out.bit_rpm),
+        "wob": float(out.wob),
+        "tob": float(out.tob),
+        "surface_torque": float(out.surface_torque),
+        "top_drive_speed": float(out.top_drive_speed),
+        "top_drive_speed_cmd": float(out.top_drive_speed_cmd),
+        "motor_torque": float(out.motor_torque),
+        "hook_load": float(out.hook_load),
+        "depth_of_cut": float(out.depth_of_cut),
+        "rop": float(out.rop),
+        "bit_depth": float(out.bit_depth),
+        "regime": int(out.regime),
+        "stuck": bool(out.stuck),
+    }
+
+
+def lateral_station_fields(out: Outputs) -> list[dict[str, float]]:
+    """The ``LateralStation`` fields of each sensor station of a sample."""
+    lat = out.lateral
+    columns = [
+        np.asarray(a, dtype=np.float64).ravel()
+        for a in (lat.axial_position, lat.y, lat.z, lat.radial, lat.contact_force)
+    ]
+    return [
+        {"axial_position": float(x), "y": float(y), "z": float(z), "radial": float(r), "contact_force": float(f)}
+        for x, y, z, r, f in zip(*columns, strict=True)
+    ]
+
+
 def drill_state_msg(out: Outputs) -> Any:
     """``drill_sim_msgs/DrillState``: every scalar of the sample."""
-    return typestore().types[t.DRILL_STATE](
-        header=header(seconds_to_ns(out.time)),
-        bit_speed=float(out.bit_speed),
-        bit_rpm=float(out.bit_rpm),
-        wob=float(out.wob),
-        tob=float(out.tob),
-        surface_torque=float(out.surface_torque),
-        top_drive_speed=float(out.top_drive_speed),
-        top_drive_speed_cmd=float(out.top_drive_speed_cmd),
-        motor_torque=float(out.motor_torque),
-        hook_load=float(out.hook_load),
-        depth_of_cut=float(out.depth_of_cut),
-        rop=float(out.rop),
-        bit_depth=float(out.bit_depth),
-        regime=int(out.regime),
-        stuck=bool(out.stuck),
-    )
+    return typestore().types[t.DRILL_STATE](header=header(seconds_to_ns(out.time)), **drill_state_fields(out))
 
 
 def wrench_msg(out: Outputs) -> Any:
@@ -116,17 +133,7 @@ def wrench_msg(out: Outputs) -> Any:
 def lateral_state_msg(out: Outputs) -> Any:
     """``drill_sim_msgs/LateralState``: one ``LateralStation`` per sensor station."""
     types = typestore().types
-    lat = out.lateral
-    columns = [
-        np.asarray(a, dtype=np.float64).ravel()
-        for a in (lat.axial_position, lat.y, lat.z, lat.radial, lat.contact_force)
-    ]
-    station = types[t.LATERAL_STATION]
-    stations = [
-        station(axial_position=float(x), y=float(y), z=float(z), radial=float(r),
-                contact_force=float(f))
-        for x, y, z, r, f in zip(*columns, strict=True)
-    ]
+    stations = [types[t.LATERAL_STATION](**fields) for fields in lateral_station_fields(out)]
     return types[t.LATERAL_STATE](header=header(seconds_to_ns(out.time)), stations=stations)
 
 

@@ -345,18 +345,22 @@ def bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit):
     uu, phi, omega = q[u_dof], q[t_dof], v[t_dof]
     dphi = phi - q0[t_dof]
     a = p[P_RADIUS]
-    if p[P_BIT_LAW] == BIT_RGD:
-        blades = p[P_BLADES]
-        surface = surface_at(phi - 2.0 * math.pi / blades, hist_phi, hist_u, meta, bit0[B_PRE_SLOPE])
-        d = blades * (uu - surface)
-        if d <= 0.0:
-            bit[B_TORQUE] = 0.0
-            bit[B_STUCK] = 0.0
-            bit[B_REGIME] = REGIME_OFF_BOTTOM
-            bit[B_WOB] = 0.0
-            bit[B_TOB] = 0.0
-            bit[B_DOC] = 0.0
-            return
+    rgd = p[P_BIT_LAW] == BIT_RGD
+    if rgd:  # engagement: depth of cut per revolution below the surface the last blade left
+        engagement = p[P_BLADES] * (uu - surface_at(phi - 2.0 * math.pi / p[P_BLADES], hist_phi, hist_u, meta,
+                                                    bit0[B_PRE_SLOPE]))
+    else:  # engagement: how far the bit presses into the rock face
+        engagement = uu - bit0[B_ROCK]
+    if engagement <= 0.0:
+        bit[B_TORQUE] = 0.0
+        bit[B_STUCK] = 0.0
+        bit[B_REGIME] = REGIME_OFF_BOTTOM
+        bit[B_WOB] = 0.0
+        bit[B_TOB] = 0.0
+        bit[B_DOC] = 0.0
+        return
+    if rgd:
+        d = engagement
         w_flat = a * p[P_ELL] * p[P_SIGMA] * min(1.0, d / p[P_DF])
         w_cut = p[P_ZETA] * p[P_EPS] * a * d
         weight = w_cut + w_flat
@@ -364,16 +368,7 @@ def bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit):
         forward = 0.5 * p[P_EPS] * a * a * d + t_flat
         backward = t_flat
     else:
-        d = uu - bit0[B_ROCK]
-        if d <= 0.0:
-            bit[B_TORQUE] = 0.0
-            bit[B_STUCK] = 0.0
-            bit[B_REGIME] = REGIME_OFF_BOTTOM
-            bit[B_WOB] = 0.0
-            bit[B_TOB] = 0.0
-            bit[B_DOC] = 0.0
-            return
-        weight = p[P_VW_KR] * d
+        weight = p[P_VW_KR] * engagement
         mu = p[P_VW_MUK] + (p[P_VW_MUS] - p[P_VW_MUK]) * math.exp(-abs(omega) / p[P_VW_OMS])
         forward = 0.5 * p[P_GAMMA] * a * weight * (p[P_VW_MUS] if bit0[B_STUCK] > 0.5 else mu)
         backward = forward
@@ -383,7 +378,7 @@ def bit_forces(q, v, q0, bit_dof, p, bit0, hist_phi, hist_u, meta, g, bit):
     if trial > forward:
         torque = elastic = forward
         stuck = 0.0
-        regime = REGIME_CUTTING if d > p[P_DF] or p[P_BIT_LAW] != BIT_RGD else REGIME_SLIDING
+        regime = REGIME_CUTTING if d > p[P_DF] or not rgd else REGIME_SLIDING
     elif trial < -backward:
         torque = elastic = -backward
         stuck = 0.0

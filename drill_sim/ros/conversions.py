@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
 
 from drill_sim.io import topics as t
-from drill_sim.io.messages import seconds_to_ns
+from drill_sim.io.messages import drill_state_fields, lateral_station_fields, seconds_to_ns
 from drill_sim.stepping.outputs import Outputs
 
 
@@ -68,32 +68,12 @@ def wrench(out: Outputs) -> WrenchStamped:
 
 def drill_state(msg: ModuleType, out: Outputs) -> Any:
     """``drill_sim_msgs/DrillState`` from the sample; ``msg`` is ``drill_sim_msgs.msg``."""
-    return msg.DrillState(
-        header=header(out.time),
-        bit_speed=float(out.bit_speed),
-        bit_rpm=float(out.bit_rpm),
-        wob=float(out.wob),
-        tob=float(out.tob),
-        surface_torque=float(out.surface_torque),
-        top_drive_speed=float(out.top_drive_speed),
-        top_drive_speed_cmd=float(out.top_drive_speed_cmd),
-        motor_torque=float(out.motor_torque),
-        hook_load=float(out.hook_load),
-        depth_of_cut=float(out.depth_of_cut),
-        rop=float(out.rop),
-        bit_depth=float(out.bit_depth),
-        regime=int(out.regime),
-        stuck=bool(out.stuck),
-    )
+    return msg.DrillState(header=header(out.time), **drill_state_fields(out))
 
 
 def lateral_state(msg: ModuleType, out: Outputs) -> Any:
     """``drill_sim_msgs/LateralState``: one ``LateralStation`` per sensor station."""
-    lat = out.lateral
-    stations = [
-        msg.LateralStation(axial_position=float(x), y=float(y), z=float(z), radial=float(r), contact_force=float(f))
-        for x, y, z, r, f in zip(lat.axial_position, lat.y, lat.z, lat.radial, lat.contact_force, strict=True)
-    ]
+    stations = [msg.LateralStation(**fields) for fields in lateral_station_fields(out)]
     return msg.LateralState(header=header(out.time), stations=stations)
 
 

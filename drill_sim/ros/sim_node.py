@@ -38,7 +38,6 @@ import signal
 import sys
 import time
 from dataclasses import replace
-from types import FrameType
 from typing import Any
 
 import rclpy
@@ -67,6 +66,7 @@ from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
 from drill_sim.ros.timing import RateMeter, RealtimeClock, StepTimes
 from drill_sim.ros.watchdog import Watchdog
 from drill_sim.stepping.outputs import Outputs
+from drill_sim.stepping.run import StopRequest
 from drill_sim.stepping.simulator import Simulator
 
 NODE_NAME = "sim_node"
@@ -347,19 +347,7 @@ class SimNode(Node):
             self.recorder.close()
 
 
-class _StopFlag:
-    """SIGINT/SIGTERM handler: the first signal asks for a clean stop, the second aborts."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None:
-            raise KeyboardInterrupt
-        self.signum = signum
-
-
-def spin(node: SimNode, executor: SingleThreadedExecutor, stop: _StopFlag) -> None:
+def spin(node: SimNode, executor: SingleThreadedExecutor, stop: StopRequest) -> None:
     """Run the node until a stop signal or an external shutdown."""
     executor.add_node(node)
     if node.mode is st.Mode.FAST:
@@ -374,7 +362,7 @@ def spin(node: SimNode, executor: SingleThreadedExecutor, stop: _StopFlag) -> No
 def main(args: list[str] | None = None) -> int:
     """Entry point ``sim_node``: ``sim_node --ros-args -p mode:=lockstep -p set:="['a.b=1']"``."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = _StopFlag()
+    stop = StopRequest()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, stop)
     node: SimNode | None = None

@@ -149,8 +149,9 @@ class RunSummary:
         return self.bit_speed_max * RAD_S_TO_RPM
 
 
-class _StopRequest:
-    """Signal handler that records the first signal and aborts on the second."""
+class StopRequest:
+    """SIGINT/SIGTERM handler: the first signal asks for a clean stop (at the next step, so
+    nothing interrupts a bag write), the second aborts with KeyboardInterrupt."""
 
     def __init__(self) -> None:
         self.signum: int | None = None
@@ -162,7 +163,7 @@ class _StopRequest:
 
 
 @contextmanager
-def _stop_on_signals(stop: _StopRequest) -> Iterator[None]:
+def _stop_on_signals(stop: StopRequest) -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -219,7 +220,7 @@ def run_headless(
     n_steps = int(round(duration / sim.dt))
     first_step = sim.state.steps
     buffer = _SampleBuffer(n_steps // every + 1)
-    stop = _StopRequest()
+    stop = StopRequest()
     bar = None
     start_wall = time.perf_counter()
     try:
