@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -95,3 +97,24 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
     assert (msgs / "share" / "drill_sim_msgs" / "srv" / "Step.srv").is_file()
     assert list(msgs.glob("lib/python3*/site-packages/drill_sim_msgs/srv/_step.py"))
     assert (msgs / "lib" / "libdrill_sim_msgs__rosidl_typesupport_c.so").is_file()
+
+    # the installed executable runs: it starts the rig and stops cleanly on SIGTERM (in this venv
+    # the editable checkout's package may shadow the install's; the entry point is the same)
+    site = sorted((install / "drill_sim").glob("lib/python3*/site-packages"))
+    run_env = dict(env, PYTHONPATH=os.pathsep.join(str(p) for p in site),
+                   AMENT_PREFIX_PATH=f"{install / 'drill_sim'}{os.pathsep}{install / 'drill_sim_msgs'}{os.pathsep}{VENV}",
+                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(150 + os.getpid() % 50))
+    node = subprocess.Popen(
+        [str(sim_node), "--ros-args", "-p", "mode:=lockstep", "-p", "record:=none",
+         "-p", "set:=['sections.0.length=200']"],
+        cwd=tmp_path, env=run_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(8.0)
+        assert node.poll() is None, node.communicate()[0][-3000:]
+        node.send_signal(signal.SIGTERM)
+        output = node.communicate(timeout=30)[0]
+    finally:
+        if node.poll() is None:
+            node.kill()
+    assert node.returncode == 0, output[-3000:]
+    assert "lockstep mode" in output, output[-3000:]  # it got as far as starting the rig
