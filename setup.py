@@ -85,6 +85,10 @@ setup(
         "console_scripts": [
             "drill-sim = drill_sim.cli.main:main",
             "sim_node = drill_sim.ros.sim_node:main",
+            "stiff_pi = drill_sim.ros.controller_node:main_stiff_pi",
+            "soft_torque = drill_sim.ros.controller_node:main_soft_torque",
+            "soft_speed = drill_sim.ros.controller_node:main_soft_speed",
+            "ztorque = drill_sim.ros.controller_node:main_ztorque",
         ],
     },
 )

@@ -172,6 +172,22 @@ def build_parser() -> argparse.ArgumentParser:
     resim.add_argument("--json", action="store_true", help="print the errors as JSON")
     resim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     resim.set_defaults(handler=_cmd_resim)
+
+    cil = sub.add_parser("cil", help="controller in the loop: run a controller on a scenario against sim_node (lockstep), "
+                                     "score it next to the stiff-PI baseline")
+    cil.add_argument("--controller", required=True, metavar="NAME|COMMAND",
+                     help="stiff_pi, soft_torque, soft_speed, ztorque, or any command line starting a ROS 2 controller")
+    cil.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML (config/scenarios/)")
+    cil.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)")
+    cil.add_argument("--baseline", default="stiff_pi", metavar="NAME|none",
+                     help="controller scored alongside (default stiff_pi; none: skip)")
+    cil.add_argument("--out", metavar="DIR", help="bag directory of the controller's run (default: a temporary one)")
+    cil.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="control rate (default 100)")
+    cil.add_argument("--watchdog-timeout", type=float, default=0.5, metavar="S",
+                     help="sim_node watchdog.timeout, simulated s (default 0.5)")
+    cil.add_argument("--watchdog-action", default="ramp_down", choices=("hold", "ramp_down"))
+    cil.add_argument("--json", action="store_true", help="print the results as JSON")
+    cil.set_defaults(handler=_cmd_cil)
     return parser
 
 
@@ -419,6 +435,28 @@ def _cmd_resim(args: argparse.Namespace) -> int:
     else:
         print(format_result(result, args.tolerance))
     return 0 if result.ok(args.tolerance) else 1
+
+
+def _cmd_cil(args: argparse.Namespace) -> int:
+    import json
+
+    from drill_sim.ros import cil
+
+    kwargs = dict(duration=args.duration, rate=args.rate, watchdog_timeout=args.watchdog_timeout,
+                  watchdog_action=args.watchdog_action)
+    scenario = cil.Scenario.load(args.scenario)
+    results = []
+    if args.baseline != "none" and args.baseline != args.controller:
+        results.append(cil.run(args.baseline, scenario, **kwargs))
+    results.append(cil.run(args.controller, scenario, out=args.out, **kwargs))
+    if args.json:
+        print(json.dumps([{"controller": r.controller, "bag": str(r.bag), "duration": r.duration, "scores": r.scores,
+                           "failure": r.failure, "watchdog": r.watchdog[-1:]} for r in results], indent=2))
+    else:
+        print(f"scenario {scenario.path}: {results[-1].duration:g} s simulated")
+        print(cil.table(results))
+        print(f"bag: {results[-1].bag}")
+    return 1 if results[-1].failure else 0
 
 
 def _cmd_pub(args: argparse.Namespace) -> int:

@@ -1,0 +1,93 @@
+"""Controllers in the loop: sim_node (lockstep) + a controller process + the cil harness.
+
+The stick-slip scenario is the default rig with a 1.5 km string at 3 rad/s
+(config/scenarios/stick_slip.yaml); the numbers measured here are quoted in the README.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drill_sim.io.reader import read_bag
+from drill_sim.ros.cil import run
+from drill_sim.testing import cil_run  # noqa: F401  (the fixture a user's CI would use)
+
+ROOT = Path(__file__).resolve().parents[2]
+STICK_SLIP = ROOT / "config" / "scenarios" / "stick_slip.yaml"
+EXTERNAL = Path(__file__).with_name("external_speed_controller.py")
+
+
+@pytest.fixture(scope="module")
+def stick_slip_runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cil")
+    return {name: run(name, STICK_SLIP, out=tmp / name) for name in ("stiff_pi", "soft_torque", "ztorque")}
+
+
+def test_stiff_pi_stick_slips_and_soft_torque_and_ztorque_reduce_it(stick_slip_runs) -> None:
+    stiff, soft, z = (stick_slip_runs[n] for n in ("stiff_pi", "soft_torque", "ztorque"))
+    for r in (stiff, soft, z):
+        assert r.failure is None, r.failure
+        assert r.duration == pytest.approx(30.0)
+    print({n: r.scores for n, r in stick_slip_runs.items()})
+    assert stiff.stick_slip_severity > 1.5
+    assert stiff.stick_time > 1.0
+    assert soft.stick_slip_severity < 0.5 * stiff.stick_slip_severity
+    assert z.stick_slip_severity < 0.7 * stiff.stick_slip_severity
+    assert soft.stick_time < 0.5 * stiff.stick_time
+
+
+def test_identical_runs_give_identical_scores(tmp_path) -> None:
+    first = run("ztorque", STICK_SLIP, duration=6.0, out=tmp_path / "a")
+    second = run("ztorque", STICK_SLIP, duration=6.0, out=tmp_path / "b")
+    assert first.failure is None and second.failure is None
+    assert first.scores == second.scores
+    assert all(math.isfinite(v) for v in first.scores.values()), first.scores
+    a = read_bag(first.bag, ["drill/state"])["drill/state"]
+    b = read_bag(second.bag, ["drill/state"])["drill/state"]
+    assert np.array_equal(a["bit_speed"], b["bit_speed"]) and a["bit_speed"].size == 601
+
+
+def _controller(*params: str) -> list[str]:
+    args = [sys.executable, "-m", "drill_sim.ros.controller_node", "--ros-args", "-p", "controller:=stiff_pi",
+            "-p", "speed_setpoint:=3.0", "-p", "set:=['sections.0.length=1200']"]
+    for p in params:
+        args += ["-p", p]
+    return args
+
+
+def _speed_cmd_after(bag: Path, t0: float) -> tuple[float, float]:
+    state = read_bag(bag, ["drill/state"])["drill/state"]
+    t, cmd = state.time, state["top_drive_speed_cmd"]
+    return float(cmd[np.searchsorted(t, t0)]), float(cmd[-1])
+
+
+def test_a_crashing_controller_is_reported_and_the_watchdog_shows_in_the_bag(tmp_path) -> None:
+    r = run(_controller("fail_at:=2.0"), STICK_SLIP, duration=6.0, out=tmp_path / "crash", after_failure=2.0)
+    assert r.failure is not None and r.failure.startswith("controller exited with code 1 at t = 2.0"), r.failure
+    assert r.duration == pytest.approx(4.0, abs=0.011)
+    assert any("TRIPPED (ramp_down)" in w for w in r.watchdog), r.watchdog
+    at_trip, end = _speed_cmd_after(r.bag, 2.6)
+    assert end < at_trip - 0.5  # ramp_down at 1 rad/s² for ~1.4 s
+
+
+def test_a_silent_controller_is_reported_and_the_watchdog_shows_in_the_bag(tmp_path) -> None:
+    r = run(_controller("silent_at:=2.0"), STICK_SLIP, duration=6.0, out=tmp_path / "silent", silence=2.0,
+            after_failure=2.0)
+    assert r.failure is not None and r.failure.startswith("controller silent since t = 2.0"), r.failure
+    assert any("TRIPPED" in w for w in r.watchdog), r.watchdog
+    at_trip, end = _speed_cmd_after(r.bag, 2.6)
+    assert end < at_trip - 0.5
+
+
+def test_an_external_controller_given_as_a_command_line_works(cil_run) -> None:
+    r = cil_run(f"{sys.executable} {EXTERNAL} 4.0", STICK_SLIP, duration=4.0)
+    assert r.failure is None, r.failure + r.log
+    assert r.duration == pytest.approx(4.0)
+    state = read_bag(r.bag, ["drill/state"])["drill/state"]
+    assert state["top_drive_speed_cmd"][-1] == 4.0
+    assert math.isfinite(r.stick_slip_severity)
