@@ -20,8 +20,8 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-drill_msgs = pytest.importorskip("drill_sim_msgs.msg", reason="drill_sim_msgs not built (scripts/install_msgs.sh)")
-drill_srvs = pytest.importorskip("drill_sim_msgs.srv")
+import drill_sim_msgs.msg as drill_msgs  # built by scripts/install_msgs.sh, part of the test setup
+import drill_sim_msgs.srv as drill_srvs
 
 from rosharness import Controller, NodeProcess  # noqa: E402
 
