@@ -61,3 +61,14 @@ def test_every_parameter_is_documented_with_unit_and_meaning() -> None:
     assert len(rows) > 50
     for key, symbol, unit, _default, meaning in rows:
         assert unit and meaning and symbol, key
+
+
+def test_readme_parameter_table_is_the_generated_one() -> None:
+    """The README's table comes from `drill-sim params --markdown`; this keeps it current."""
+    import subprocess
+    import sys
+
+    table = subprocess.run([sys.executable, "-m", "drill_sim", "params", "--markdown"], capture_output=True,
+                           text=True, check=True).stdout
+    readme = (ROOT / "README.md").read_text()
+    assert table.strip() in readme, "regenerate the README table with: drill-sim params --markdown"
