@@ -412,9 +412,18 @@ class Simulator:
         s.commands[kern.C_HOOK] = hook
         if depth == MAX_HALVINGS:
             raise SolverError(s.time + level.dt, iterations - 1, residual)
-        s.substeps += 2
-        self._substep(depth + 1)
-        self._substep(depth + 1)
+        if depth > 0:
+            self._substep(depth + 1)
+            self._substep(depth + 1)
+            return
+        snapshot = s.copy()  # half steps commit; a failure deeper down must not leave half a step
+        try:
+            self._substep(1)
+            self._substep(1)
+        except SolverError:
+            self.state = snapshot
+            raise
+        self.state.substeps += 2
 
     def _attempt(self, level: _Stepping, max_iter: int) -> tuple[int, float]:
         s, t, m = self.state, self._trial, self.model

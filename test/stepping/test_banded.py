@@ -105,3 +105,26 @@ def test_advance_equals_repeated_steps() -> None:
     np.testing.assert_array_equal(fast.state.q, slow.state.q)
     np.testing.assert_array_equal(fast.state.v, slow.state.v)
     np.testing.assert_array_equal(fast.state.bit, slow.state.bit)
+
+
+def test_a_step_that_fails_even_halved_leaves_the_last_good_state(monkeypatch) -> None:
+    from drill_sim.errors import SolverError
+
+    sim = Simulator(config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"]))
+    sim.advance(0.2)
+    before = sim.state.copy()
+    attempt = sim._attempt
+    calls = []
+
+    def attempt_failing_late(level, max_iter):  # the first half step converges, everything after fails
+        calls.append(level.dt)
+        if len(calls) <= 3:
+            return (max_iter + 1, 1.0) if len(calls) < 3 else attempt(level, max_iter)
+        return max_iter + 1, 1.0
+
+    monkeypatch.setattr(sim, "_attempt", attempt_failing_late)
+    with pytest.raises(SolverError, match="did not converge"):
+        sim.step()
+    assert sim.state.steps == before.steps and sim.state.time == before.time
+    np.testing.assert_array_equal(sim.state.q, before.q)
+    np.testing.assert_array_equal(sim.state.hist_u, before.hist_u)
