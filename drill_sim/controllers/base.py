@@ -10,6 +10,8 @@ drive's own speed loop then acts).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import math
 from dataclasses import dataclass
 
@@ -37,13 +39,14 @@ class Command:
             raise ValueError("a Command sets exactly one of torque and speed")
 
 
-class Controller:
+class Controller(ABC):
     """Base class: ``update`` once per control period; ``reset`` to the initial state."""
 
     name = "controller"
 
-    def update(self, m: Measurement, dt: float) -> Command:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def update(self, m: Measurement, dt: float) -> Command:
+        """The command for this control period, from what the rig measured."""
 
     def reset(self) -> None:
         pass
