@@ -380,6 +380,16 @@ def default_data() -> dict[str, Any]:
     return Config().model_dump(mode="json")
 
 
+def read_yaml(path: Path, error: type[Exception]) -> Any:
+    """A YAML file's data; bad YAML raises ``error`` with one line naming the file and line."""
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise error(f"{path}: not valid YAML{where}") from None
+
+
 def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Config:
     """Load a YAML config file (or the built-in defaults) and apply ``--set`` overrides."""
     source = "config"
@@ -389,12 +399,7 @@ def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] 
         source = str(path)
         if not path.is_file():
             raise ConfigError(f"{path}: config file not found")
-        try:
-            loaded = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as err:
-            mark = getattr(err, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise ConfigError(f"{path}: not valid YAML{where}") from None
+        loaded = read_yaml(path, ConfigError)
         if loaded is not None and not isinstance(loaded, dict):
             raise ConfigError(f"{path}: the top level must be a mapping of sections")
         data = loaded or {}

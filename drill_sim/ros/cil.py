@@ -383,22 +383,10 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
             t_now = _stamp(harness.states[-1])
         watchdog = list(harness.watchdog)
     finally:
-        if ctl is not None and ctl.poll() is None:
-            ctl.send_signal(signal.SIGTERM)
-            try:
-                ctl.wait(10)
-            except subprocess.TimeoutExpired:
-                ctl.kill()
-                ctl.wait(5)
+        _terminate(ctl, 10.0)
         if harness is not None:
             harness.close()
-        if sim is not None and sim.poll() is None:
-            sim.send_signal(signal.SIGTERM)
-            try:
-                sim.wait(30)
-            except subprocess.TimeoutExpired:
-                sim.kill()
-                sim.wait(5)
+        _terminate(sim, 30.0)  # SIGTERM first: the node closes its bag
         sim_log.close()
         ctl_log.close()
     scores = _scores(bag, sc.score_from if sc.score_from < t_now else 0.0)  # a short run: scored whole
@@ -426,3 +414,15 @@ def table(results: list[CilResult]) -> str:
         if r.failure:
             lines.append(f"{r.controller}: {r.failure}; watchdog: {r.watchdog[-1] if r.watchdog else 'not reported'}")
     return "\n".join(lines)
+
+
+def _terminate(proc: subprocess.Popen | None, grace: float) -> None:
+    """SIGTERM, then SIGKILL after ``grace`` seconds, for a child still running."""
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)

@@ -37,9 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 
-from drill_sim.config import Config
+from drill_sim.config import Config, read_yaml
 from drill_sim.errors import ScheduleError
 
 SPEED = "top_drive_speed"
@@ -124,12 +123,7 @@ class Schedule:
             raise ScheduleError(f"{path}: schedule file not found")
         if path.suffix.lower() == ".csv":
             return cls.from_entries(_read_csv(path), str(path))
-        try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as err:
-            mark = getattr(err, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise ScheduleError(f"{path}: not valid YAML{where}") from None
+        data = read_yaml(path, ScheduleError)
         if not isinstance(data, dict) or set(data) != {"commands"}:
             raise ScheduleError(f"{path}: expected a mapping with the single key 'commands' (a list of entries)")
         return cls.from_entries(data["commands"], str(path))

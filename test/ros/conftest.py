@@ -15,6 +15,8 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # for the test proces
 from rosharness import SIM_NODE, Controller, NodeProcess, free_domain  # noqa: E402
 
 if not SIM_NODE.exists():
+    if os.environ.get("CI"):
+        raise RuntimeError(f"{SIM_NODE} not installed; the test setup (pip install -e .) should have made it")
     pytest.skip(f"{SIM_NODE} not installed (pip install -e .)", allow_module_level=True)
 
 
