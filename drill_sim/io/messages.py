@@ -15,7 +15,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 
 from . import topics as t
 from .resources import msg_dir

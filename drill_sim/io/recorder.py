@@ -32,7 +32,7 @@ from typing import IO, Any
 
 from mcap.writer import CompressionType, Writer
 
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 
 from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, write_metadata

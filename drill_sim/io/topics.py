@@ -66,7 +66,7 @@ TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT)
 TOP_DRIVE_TORQUE_CMD = Topic("top_drive/torque_cmd", FLOAT64, Direction.INPUT)
 HOOK_LOAD_CMD = Topic("hook_load_cmd", FLOAT64, Direction.INPUT)
 
-#: Topics written once per :class:`~drill_sim.stepping.outputs.Outputs` sample.
+#: Topics written once per :class:`~drill_sim.outputs.Outputs` sample.
 OUTPUT_TOPICS: tuple[Topic, ...] = (
     DRILL_STATE_TOPIC,
     BIT_RPM,

@@ -6,7 +6,7 @@ state. Scalar parameters travel in one float64 vector indexed by the ``P_*`` con
 the mutable scalar state of the bit and the drive in short vectors indexed by ``B_*``/``D_*``.
 
 DOF layout and band storage: see :mod:`drill_sim.physics.elements` and
-:mod:`drill_sim.stepping.banded`.
+:mod:`drill_sim.linalg.banded`.
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ HIST_COUNT = 1
 
 # ===========================================================================================
 # Band algebra. The kernels use two layouts derived from the LAPACK lower band ab[i-j, j]
-# (see drill_sim.stepping.banded): the *row* layout of a Cholesky factor
+# (see drill_sim.linalg.banded): the *row* layout of a Cholesky factor
 # row[i, m] = L[i, i-bw+m] (m = bw is the diagonal) for solves, whose diagonal slot holds 1/L_ii
 # (divisions are the slowest part of a thin-band solve), so the inner loops run on contiguous
 # memory. Products use node blocks instead (block_matvec_add).

@@ -27,7 +27,7 @@ import scipy.sparse.linalg
 from drill_sim.config import BitLaw, Config
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics.statics import solve_static
-from drill_sim.stepping import banded
+from drill_sim.linalg import banded
 
 
 class End(str, Enum):

@@ -47,7 +47,7 @@ import numpy as np
 from drill_sim.config import Config
 from drill_sim.physics import elements
 from drill_sim.physics.sections import Section
-from drill_sim.stepping import banded
+from drill_sim.linalg import banded
 
 DOF = elements.DOF_INDEX
 N_DOF = elements.DOFS_PER_NODE

@@ -19,7 +19,7 @@ import scipy.linalg
 
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel
-from drill_sim.stepping import banded
+from drill_sim.linalg import banded
 
 
 @dataclass(frozen=True)

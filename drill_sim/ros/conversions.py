@@ -22,7 +22,7 @@ from std_msgs.msg import Float64, Header, String
 
 from drill_sim.io import topics as t
 from drill_sim.io.messages import drill_state_fields, lateral_station_fields, seconds_to_ns
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 
 
 def custom_messages() -> tuple[ModuleType, ModuleType] | None:

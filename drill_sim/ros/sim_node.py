@@ -65,7 +65,7 @@ from drill_sim.ros.commands import CommandInputs
 from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
 from drill_sim.ros.timing import RateMeter, RealtimeClock, StepTimes
 from drill_sim.ros.watchdog import Watchdog
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 from drill_sim.stepping.run import StopRequest
 from drill_sim.stepping.simulator import Simulator
 

@@ -36,7 +36,7 @@ from drill_sim.config import DriveMode, dump
 from drill_sim.io import topics
 from drill_sim.io.recorder import BagRecorder
 
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
 from drill_sim.stepping.simulator import Simulator
 

@@ -1,7 +1,7 @@
 """`Simulator`: the drillstring model as a plain library object.
 
 A worker process, the ROS node, the CLI and the tests all drive the rig through this class:
-set commands, advance time, read :class:`~drill_sim.stepping.outputs.Outputs`. It imports no
+set commands, advance time, read :class:`~drill_sim.outputs.Outputs`. It imports no
 ROS and holds no global state, so two simulators in one process are independent, and the same
 inputs give bit-identical outputs (the kernels run single-threaded, in a fixed order).
 
@@ -25,8 +25,8 @@ from drill_sim.errors import CommandError, ConfigError, SolverError
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics.statics import Equilibrium, _pin, solve_static
-from drill_sim.stepping import banded
-from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
+from drill_sim.linalg import banded
+from drill_sim.outputs import BitRegime, LateralStations, Outputs
 
 HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
@@ -244,7 +244,7 @@ class Simulator:
 
     def _rest_acceleration(self, state: SimState) -> np.ndarray:
         """a = -M⁻¹ g: the acceleration that the forces of ``state`` give (≈ 0 at equilibrium)."""
-        from drill_sim.stepping.banded import reference_solve
+        from drill_sim.linalg.banded import reference_solve
 
         mass = self.model.mass.copy()
         _pin(mass, self.model.fixed)

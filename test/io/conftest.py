@@ -7,7 +7,7 @@ from collections.abc import Callable
 import pytest
 from io_samples import make_outputs
 
-from drill_sim.stepping.outputs import Outputs
+from drill_sim.outputs import Outputs
 
 
 @pytest.fixture

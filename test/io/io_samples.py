@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drill_sim.stepping.outputs import BitRegime, LateralStations, Outputs
+from drill_sim.outputs import BitRegime, LateralStations, Outputs
 
 
 def make_outputs(i: int, n_stations: int = 5, dt: float = 0.01) -> Outputs:

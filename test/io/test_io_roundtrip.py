@@ -14,7 +14,7 @@ from rosbags.highlevel import AnyReader
 from drill_sim.io import BagRecorder, qualify, read_bag, read_config, topics
 from drill_sim.io.messages import typestore
 from drill_sim.io.resources import msg_dir
-from drill_sim.stepping.outputs import BitRegime
+from drill_sim.outputs import BitRegime
 
 N = 120
 CONFIG = "rig:\n  length: 1000.0\n"

@@ -13,7 +13,7 @@ import numpy as np
 
 from drill_sim.physics import elements
 from drill_sim.physics.model import DOF, N_DOF
-from drill_sim.stepping import banded
+from drill_sim.linalg import banded
 from drill_sim.stepping.simulator import Simulator
 
 DRIFT_BOUND = 2e-4

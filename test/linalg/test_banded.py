@@ -8,7 +8,7 @@ import scipy.linalg
 
 from drill_sim import config
 from drill_sim.physics import _kernels as kern
-from drill_sim.stepping import banded
+from drill_sim.linalg import banded
 from drill_sim.stepping.simulator import Simulator
 
 
