@@ -30,3 +30,7 @@ class SolverError(DrillSimError):
         self.time = time
         self.iterations = iterations
         self.residual = residual
+
+
+class StaticsError(DrillSimError):
+    """The static equilibrium a run starts from could not be found."""

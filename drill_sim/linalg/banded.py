@@ -64,6 +64,30 @@ def to_sparse(ab: np.ndarray):
     return scipy.sparse.diags(diagonals, offsets, shape=(n, n), format="csc")
 
 
+def pinned(ab: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """A copy of ``ab`` with the rows and columns of the ``fixed`` DOFs replaced by the identity."""
+    out = ab.copy()
+    bands = out.shape[0]
+    for i in np.flatnonzero(fixed):
+        out[:, i] = 0.0
+        for k in range(1, bands):
+            if i - k >= 0:
+                out[k, i - k] = 0.0
+        out[0, i] = 1.0
+    return out
+
+
+def to_general_band(ab: np.ndarray) -> np.ndarray:
+    """Lower symmetric band → LAPACK general band (l = u = bandwidth), the form of ``solve_banded``."""
+    bw = ab.shape[0] - 1
+    n = ab.shape[1]
+    full = np.zeros((2 * bw + 1, n))
+    for k in range(bw + 1):
+        full[bw + k, : n - k] = ab[k, : n - k]  # sub-diagonals
+        full[bw - k, k:] = ab[k, : n - k]  # super-diagonals
+    return full
+
+
 def reference_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """LAPACK pbtrf + pbtrs through scipy: the slow, clear twin of the numba band solver."""
     factor = scipy.linalg.cholesky_banded(ab, lower=True)

@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from drill_sim.physics import dofs
 from drill_sim.physics.sections import Section
 
-DOFS_PER_NODE = 6
-DOF_INDEX = {"u": 0, "v": 1, "w": 2, "theta_x": 3, "theta_y": 4, "theta_z": 5}
+DOFS_PER_NODE = dofs.N_DOF
+DOF_INDEX = dofs.INDEX
 
 # Element DOF positions of each planar problem, in the planar order (disp1, rot1, disp2, rot2).
 AXIAL = np.array([0, 6])

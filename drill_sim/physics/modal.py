@@ -26,6 +26,7 @@ import scipy.sparse.linalg
 
 from drill_sim.config import BitLaw, Config
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
+from drill_sim.physics import bundles
 from drill_sim.physics.statics import solve_static
 from drill_sim.linalg import banded
 
@@ -63,9 +64,7 @@ class Mode:
 def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = ModalBoundary()):
     """(K, M, fixed) of the linearised string, K and M in band storage."""
     config = model.config
-    from drill_sim.stepping.simulator import pack_parameters  # the kernels' parameter vector
-
-    params = pack_parameters(config, model)
+    params = bundles.parameters(config, model)
     on_bottom = config.bit.initial_standoff == 0.0
     eq = solve_static(model, params, config.top_drive.initial_hook_load, on_bottom)
     stiffness = model.stiffness + model.geometric_stiffness(eq.axial_force)

@@ -15,20 +15,22 @@ and force evaluations), and a refactorisation O(n b²).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import NamedTuple
 
 import numpy as np
 
 from drill_sim.config import BitLaw, Config, DriveMode, Integrator, changed_keys, with_overrides
 from drill_sim.errors import CommandError, ConfigError, SolverError
-from drill_sim.physics import _kernels as kern
-from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
-from drill_sim.physics.statics import Equilibrium, _pin, solve_static
 from drill_sim.linalg import banded
 from drill_sim.outputs import BitRegime, LateralStations, Outputs
+from drill_sim.physics import bundles as pb
+from drill_sim.physics import _kernels as physics_kernels
+from drill_sim.physics.dofs import N_DOF, TX, U, V, W
+from drill_sim.physics.model import DrillstringModel, build_model
+from drill_sim.physics.statics import Equilibrium, solve_static
+from drill_sim.stepping import _kernels as kern
 
-HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
 REFACTOR_AFTER = 5  # a step needing more iterations renews the factor for the next (cheap at bandwidth 3)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
@@ -48,96 +50,59 @@ RUNTIME_KEYS = (  # config keys that change in the field and so may change mid-r
 
 
 @dataclass
-class _Stepping:
-    """HHT coefficients, effective matrix and its current factor for one step size."""
+class _Level:
+    """Integrator coefficients, effective matrix and its current factor for one step size."""
 
-    dt: float
-    c0: float  # 1/(β dt²)
-    c1: float  # γ/(β dt)
+    scheme: kern.Scheme
     base_matrix: np.ndarray  # c₀M + (1+α)(K + c₁C), decoupled lower band (without the tangent diagonal)
     stiffness_damping: tuple[np.ndarray, np.ndarray]  # K + c₁C as node blocks
-    factor: np.ndarray | None = None
-    factor_diagonal: np.ndarray | None = None
-
-    @classmethod
-    def build(cls, sim: Simulator, dt: float) -> _Stepping:
-        m = sim.model
-        c0, c1 = 1.0 / (sim.beta * dt**2), sim.gamma / (sim.beta * dt)
-        base = sim._decoupled(c0 * m.mass + (1.0 + sim.alpha) * (m.stiffness + c1 * m.damping))
-        return cls(dt, c0, c1, base, banded.to_blocks(m.stiffness + c1 * m.damping))
+    rows: np.ndarray | None = None  # the current factor (row layout), None until first factorised
+    diagonal: np.ndarray | None = None  # the tangent diagonal inside it
 
 
 @dataclass
 class SimState:
-    """Everything that evolves. ``copy()`` gives an independent snapshot (for reset and tests)."""
+    """Everything that evolves. ``copy()`` gives an independent snapshot (for reset and tests).
+
+    The array fields are those of :class:`drill_sim.physics.bundles.StepState` (the kernels'
+    view is :attr:`kernel_state`); the rest is bookkeeping.
+    """
 
     time: float
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    g: np.ndarray  # net non-inertial force at the committed state (HHT needs it)
-    wall_force: np.ndarray  # (n_nodes, 2) committed friction force (circumferential, axial)
+    q: np.ndarray  # displacements, node-major [m, rad]
+    v: np.ndarray  # velocities [m/s, rad/s]
+    a: np.ndarray  # accelerations [m/s², rad/s²]
+    g: np.ndarray  # net non-inertial force at the committed state (HHT needs it) [N, N·m]
+    wall_force: np.ndarray  # (n_nodes, 2) committed elastic friction force (circumferential, axial) [N]
     wall_stuck: np.ndarray  # (n_nodes,) int8
-    normal: np.ndarray  # (n_nodes,) wall normal force
-    bit: np.ndarray  # B_* vector
+    normal: np.ndarray  # (n_nodes,) wall normal force [N]
+    axial_force: np.ndarray  # effective tension per element [N]
+    bit: np.ndarray  # B_* vector (physics.bundles)
     drive: np.ndarray  # D_* vector
-    hist_phi: np.ndarray
-    hist_u: np.ndarray
-    hist_meta: np.ndarray
-    axial_force: np.ndarray  # effective tension per element
-    commands: np.ndarray  # C_* vector in force (hook load after the rate limit)
-    hook_load_cmd: float
+    surface: pb.RockSurface  # the rock surface the blades left
+    commands: np.ndarray  # C_* vector in force (hook load after the rate limit, and its setpoint)
     steps: int = 0
     refactorisations: int = 0
     substeps: int = 0  # half steps taken where a full step stalled
 
+    @property
+    def kernel_state(self) -> pb.StepState:
+        return pb.StepState(self.q, self.v, self.a, self.g, self.wall_force, self.wall_stuck, self.normal,
+                            self.axial_force, self.bit, self.drive)
+
+    @property
+    def hook_load_cmd(self) -> float:
+        return float(self.commands[pb.C_HOOK_TARGET])
+
     def copy(self) -> SimState:
-        return replace(self, **{k: np.copy(v) for k, v in self.__dict__.items() if isinstance(v, np.ndarray)})
-
-
-@dataclass
-class _Trial:
-    """Scratch arrays of one step attempt."""
-
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    g: np.ndarray
-    wall_force: np.ndarray
-    wall_stuck: np.ndarray
-    normal: np.ndarray
-    bit: np.ndarray
-    drive: np.ndarray
-    axial_force: np.ndarray
-    residual: np.ndarray
-    linear: np.ndarray
-    total: np.ndarray
-    nonlinear: np.ndarray
-
-
-def pack_parameters(config: Config, model: DrillstringModel) -> np.ndarray:
-    """The float64 parameter vector the kernels read (indices ``kern.P_*``)."""
-    p = np.zeros(kern.P_COUNT)
-    c, bit, rgd, vw, td = config.contact, config.bit, config.bit.rgd, config.bit.velocity_weakening, config.top_drive
-    p[kern.P_MU_S], p[kern.P_MU_K] = c.static_friction, c.kinetic_friction
-    p[kern.P_KP], p[kern.P_KI], p[kern.P_TMAX] = td.speed_kp, td.speed_ki, td.max_torque
-    p[kern.P_BLADES], p[kern.P_RADIUS] = bit.blades, bit.radius
-    p[kern.P_EPS], p[kern.P_ZETA], p[kern.P_SIGMA] = rgd.intrinsic_specific_energy, rgd.cutting_orientation, rgd.contact_strength
-    p[kern.P_ELL], p[kern.P_MUB], p[kern.P_GAMMA] = rgd.wear_flat_length, rgd.friction, rgd.geometry_number
-    p[kern.P_DF], p[kern.P_KB] = rgd.contact_ramp_depth, bit.stick_stiffness
-    p[kern.P_VW_MUS], p[kern.P_VW_MUK], p[kern.P_VW_OMS] = vw.static_friction, vw.kinetic_friction, vw.stribeck_speed
-    p[kern.P_VW_KR], p[kern.P_VW_KD] = vw.rock_stiffness, vw.drillability
-    if bit.law is BitLaw.VELOCITY_WEAKENING:
-        p[kern.P_BIT_LAW] = kern.BIT_VW
-        p[kern.P_GAMMA] = rgd.geometry_number
-    p[kern.P_WV] = model.vertical_weight
-    bit_inertia = model.mass[0, model.dof(model.bit_node, "theta_x")]
-    p[kern.P_CB] = 2.0 * math.sqrt(bit.stick_stiffness * bit_inertia)  # critical damping of the stuck bit
-    return p
+        arrays = {f.name: np.copy(getattr(self, f.name)) for f in fields(self)
+                  if isinstance(getattr(self, f.name), np.ndarray)}
+        surface = pb.RockSurface(*(np.copy(a) for a in self.surface))
+        return replace(self, surface=surface, **arrays)
 
 
 def rgd_depth_for_weight(config: Config, weight: float) -> float:
-    """Depth of cut per revolution d at which the RGD law carries ``weight`` (inverse of W(d))."""
+    """Depth of cut per revolution d [m] at which the RGD law carries ``weight`` [N] (inverse of W(d))."""
     rgd, a = config.bit.rgd, config.bit.radius
     if weight <= 0.0:
         return 0.0
@@ -173,29 +138,26 @@ class Simulator:
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
                                float(self.model.node_buoyed_weight.max()), 1e-6)
         self.state = self._initial.copy()
-        self._factorise(self._stepping(0), self.state)
-        self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
+        self._factorise(self._level(0), self.state.kernel_state, self.state.commands)
+        self._initial_factor = self._factor_copy(self._levels[0])
         self._initial_stale = False
 
     def _setup_model(self, config: Config) -> None:
-        """Everything derived from the config's model part: mesh, matrices, kernel parameters."""
+        """Everything derived from the config's model part: mesh, matrices, kernel bundles."""
         m = self.model = build_model(config)
-        self.params = pack_parameters(config, m)
+        self.params = pb.parameters(config, m)
+        self.string = pb.string_arrays(m)
+        self.matrices = kern.LinearMatrices(banded.to_blocks(m.mass), banded.to_blocks(m.stiffness),
+                                            banded.to_blocks(m.damping))
         self._position = banded.decoupled_order(m.n_nodes)
         self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
-        self._mass = banded.to_blocks(m.mass)
-        self._stiffness = banded.to_blocks(m.stiffness)
-        self._damping = banded.to_blocks(m.damping)
-        self._work = (np.zeros(m.n_dof), np.zeros(m.n_dof))
+        n = m.n_dof
+        self._work = kern.Work(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
         self._counters = np.zeros(1, dtype=np.int64)
-        self._levels: list[_Stepping] = []
-        self._trial = self._new_trial()
-        bit = m.bit_node * N_DOF
-        self._bit_u, self._bit_theta = bit + DOF["u"], bit + DOF["theta_x"]
-        self._surface_step = 2.0 * math.pi / config.bit.blades / 512.0
-
-    def _decoupled(self, ab: np.ndarray) -> np.ndarray:
-        return banded.to_decoupled(ab, self._position)
+        self._levels: list[_Level] = []
+        self._trial = pb.new_step_state(m)
+        self._bit_u = m.bit_node * N_DOF + U
+        self._bit_theta = m.bit_node * N_DOF + TX
 
     # ------------------------------------------------------------------ set-up
 
@@ -205,105 +167,102 @@ class Simulator:
 
     def _initial_state(self, eq: Equilibrium) -> SimState:
         model, config = self.model, self.config
-        n, nn = model.n_dof, model.n_nodes
-        bit = np.zeros(kern.B_COUNT)
-        bit[kern.B_STUCK] = 1.0
-        bit[kern.B_REGIME] = BitRegime.STICK if eq.wob > 0 else BitRegime.OFF_BOTTOM
-        bit[kern.B_WOB] = eq.wob
-        u_bit = eq.q[model.dof(model.bit_node, "u")]
+        zeros = pb.new_step_state(model)
+        bit = zeros.bit
+        bit[pb.B_STUCK] = 1.0
+        bit[pb.B_REGIME] = BitRegime.STICK if eq.wob > 0 else BitRegime.OFF_BOTTOM
+        bit[pb.B_WOB] = eq.wob
+        u_bit = eq.q[self._bit_u]
         standoff = config.bit.initial_standoff
-        hist_phi = np.zeros(HISTORY_SIZE)
-        hist_u = np.zeros(HISTORY_SIZE)
+        surface = pb.new_rock_surface()
         if config.bit.law is BitLaw.RGD:
             depth = rgd_depth_for_weight(config, eq.wob) if standoff == 0.0 else 0.0
-            bit[kern.B_PRE_SLOPE] = depth / (2.0 * math.pi)
-            bit[kern.B_DOC] = depth
-            hist_u[0] = u_bit + standoff - depth / config.bit.blades + bit[kern.B_PRE_SLOPE] * 2 * math.pi / config.bit.blades
+            bit[pb.B_PRE_SLOPE] = depth / (2.0 * math.pi)
+            bit[pb.B_DOC] = depth
+            surface.position[0] = (u_bit + standoff - depth / config.bit.blades
+                                   + bit[pb.B_PRE_SLOPE] * 2 * math.pi / config.bit.blades)
         else:
-            bit[kern.B_ROCK] = u_bit + standoff - eq.wob / config.bit.velocity_weakening.rock_stiffness
-            bit[kern.B_DOC] = config.bit.velocity_weakening.drillability * eq.wob
-        commands = np.zeros(kern.C_COUNT)
-        commands[kern.C_SPEED] = config.top_drive.initial_speed_cmd
-        commands[kern.C_HOOK] = eq.hook_load
-        commands[kern.C_MODE] = 0.0 if config.top_drive.mode is DriveMode.SPEED else 1.0
+            bit[pb.B_ROCK] = u_bit + standoff - eq.wob / config.bit.velocity_weakening.rock_stiffness
+            bit[pb.B_DOC] = config.bit.velocity_weakening.drillability * eq.wob
+        commands = pb.new_commands()
+        commands[pb.C_SPEED] = config.top_drive.initial_speed_cmd
+        commands[pb.C_HOOK] = commands[pb.C_HOOK_TARGET] = eq.hook_load
+        commands[pb.C_MODE] = pb.MODE_SPEED if config.top_drive.mode is DriveMode.SPEED else pb.MODE_TORQUE
         state = SimState(
-            time=0.0, q=eq.q.copy(), v=np.zeros(n), a=np.zeros(n), g=np.zeros(n), wall_force=np.zeros((nn, 2)),
-            wall_stuck=np.ones(nn, dtype=np.int8), normal=eq.normal_force.copy(), bit=bit, drive=np.zeros(kern.D_COUNT),
-            hist_phi=hist_phi, hist_u=hist_u, hist_meta=np.array([0, 1], dtype=np.int64),
-            axial_force=eq.axial_force.copy(), commands=commands, hook_load_cmd=eq.hook_load,
+            time=0.0, q=eq.q.copy(), v=zeros.v, a=zeros.a, g=zeros.g, wall_force=zeros.wall_force,
+            wall_stuck=np.ones(model.n_nodes, dtype=np.int8), normal=eq.normal_force.copy(),
+            axial_force=eq.axial_force.copy(), bit=bit, drive=zeros.drive, surface=surface, commands=commands,
         )
         # g at rest, with the equilibrium's contact and bit state: the HHT history term
-        trial = self._new_trial()
-        self._net_force(state, state.q, state.v, trial)
+        trial = self._net_force(state)
         state.g[:] = trial.g
         state.bit[:] = trial.bit
-        state.bit[kern.B_STUCK] = 1.0
+        state.bit[pb.B_STUCK] = 1.0
         state.normal[:] = trial.normal
         state.a[:] = self._rest_acceleration(state)
         return state
 
     def _rest_acceleration(self, state: SimState) -> np.ndarray:
         """a = -M⁻¹ g: the acceleration that the forces of ``state`` give (≈ 0 at equilibrium)."""
-        from drill_sim.linalg.banded import reference_solve
+        fixed = self.model.fixed
+        mass = banded.pinned(self.model.mass, fixed)
+        a = banded.reference_solve(mass, -np.where(fixed, 0.0, state.g))
+        return np.where(fixed, 0.0, a)
 
-        mass = self.model.mass.copy()
-        _pin(mass, self.model.fixed)
-        a = reference_solve(mass, -np.where(self.model.fixed, 0.0, state.g))
-        return np.where(self.model.fixed, 0.0, a)
-
-    def _new_trial(self) -> _Trial:
-        n, nn = self.model.n_dof, self.model.n_nodes
-        return _Trial(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((nn, 2)),
-                      np.zeros(nn, dtype=np.int8), np.zeros(nn), np.zeros(kern.B_COUNT), np.zeros(kern.D_COUNT),
-                      np.zeros(self.model.element_length.size), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
-
-    def _stepping(self, depth: int) -> _Stepping:
+    def _level(self, depth: int) -> _Level:
         """Integrator coefficients and factor for a step of dt / 2**depth (made on first use)."""
+        m = self.model
         while len(self._levels) <= depth:
-            self._levels.append(_Stepping.build(self, self.dt / 2 ** len(self._levels)))
+            dt = self.dt / 2 ** len(self._levels)
+            c0, c1 = 1.0 / (self.beta * dt**2), self.gamma / (self.beta * dt)
+            scheme = kern.Scheme(dt=dt, alpha=self.alpha, beta=self.beta, gamma=self.gamma, c0=c0, c1=c1,
+                                 tolerance=self.config.solver.tolerance, force_scale=self.force_scale,
+                                 refactor_after=REFACTOR_AFTER)
+            base = banded.to_decoupled(c0 * m.mass + (1.0 + self.alpha) * (m.stiffness + c1 * m.damping),
+                                       self._position)
+            self._levels.append(_Level(scheme, base, banded.to_blocks(m.stiffness + c1 * m.damping)))
         return self._levels[depth]
 
-    def _factorise(self, level: _Stepping, state: SimState | _Trial) -> None:
-        """Factor the effective matrix of ``level`` with the tangent of ``state``."""
-        m = self.model
-        diag = np.zeros(m.n_dof)
-        kern.tangent_diagonal(state.q, level.dt, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
-                              m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, state.wall_stuck,
-                              state.normal, m.bit_node * N_DOF, self.params, self.state.commands, state.bit, level.c1,
-                              self.alpha, diag)
-        factor = np.empty((m.n_dof, level.base_matrix.shape[0]))
-        if not kern.refactorise(level.base_matrix, self._position, self._fixed_decoupled, diag, factor):
-            raise SolverError(self.state.time, 0, float("nan"))
-        level.factor, level.factor_diagonal = factor, diag
+    def _factor(self, level: _Level) -> kern.Factor:
+        return kern.Factor(level.rows, level.diagonal, level.base_matrix, level.stiffness_damping, self._position,
+                           self._fixed_decoupled)
 
-    def _net_force(self, state: SimState, q: np.ndarray, v: np.ndarray, out: _Trial) -> None:
-        m = self.model
-        kern.net_force(q, v, state.q, self.dt, self._stiffness, self._damping, m.constant_force, m.fixed,
-                       m.element_length, m.element_axial_stiffness, m.element_flow_force,
-                       m.element_spin_inertia, m.node_clearance, m.node_contact_radius, m.node_wall_stiffness,
-                       m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping, m.bit_node * N_DOF, self.params, state.commands,
-                       state.wall_force, state.wall_stuck, state.bit, state.drive, state.hist_phi, state.hist_u,
-                       state.hist_meta, out.g, out.wall_force, out.wall_stuck, out.normal, out.bit, out.drive,
-                       out.axial_force)
+    @staticmethod
+    def _factor_copy(level: _Level) -> tuple[np.ndarray, np.ndarray]:
+        return level.rows.copy(), level.diagonal.copy()
+
+    def _factorise(self, level: _Level, state: pb.StepState, commands: np.ndarray) -> None:
+        """Factor the effective matrix of ``level`` with the tangent of ``state``."""
+        n = self.model.n_dof
+        level.rows = np.empty((n, level.base_matrix.shape[0]))
+        level.diagonal = np.zeros(n)
+        if not kern.renew_factor(level.scheme, self._factor(level), self.string, self.params, commands, state):
+            raise SolverError(self.time if hasattr(self, "state") else 0.0, 0, float("nan"))
+
+    def _net_force(self, state: SimState) -> pb.StepState:
+        """The net force and force-side state at ``state``'s own q, v (into the trial arrays)."""
+        physics_kernels.net_force(state.q, state.v, self.dt, self.matrices, self.string, self.params,
+                                  state.commands, state.kernel_state, state.surface, self._trial)
+        return self._trial
 
     # ------------------------------------------------------------------ commands
 
     def set_speed_command(self, omega: float) -> None:
         """Top-drive speed setpoint ω_cmd [rad/s] for the drive's speed loop (switches to speed mode)."""
         value = _checked("top_drive/speed_cmd", omega, 0.0, self.config.top_drive.max_speed)
-        self.state.commands[kern.C_SPEED] = value
-        self.state.commands[kern.C_MODE] = 0.0
+        self.state.commands[pb.C_SPEED] = value
+        self.state.commands[pb.C_MODE] = pb.MODE_SPEED
 
     def set_torque_command(self, torque: float) -> None:
         """Motor torque [N·m] applied directly (switches to torque mode)."""
         limit = self.config.top_drive.max_torque
         value = _checked("top_drive/torque_cmd", torque, -limit, limit)
-        self.state.commands[kern.C_TORQUE] = value
-        self.state.commands[kern.C_MODE] = 1.0
+        self.state.commands[pb.C_TORQUE] = value
+        self.state.commands[pb.C_MODE] = pb.MODE_TORQUE
 
     def set_hook_load_command(self, hook_load: float) -> None:
         """Hook load setpoint [N]; the applied hook load follows it at ``top_drive.hook_load_rate``."""
-        self.state.hook_load_cmd = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
+        self.state.commands[pb.C_HOOK_TARGET] = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
 
     @property
     def time(self) -> float:
@@ -312,9 +271,9 @@ class Simulator:
     def commands(self) -> Commands:
         """The commands in force (what the next step will use)."""
         c = self.state.commands
-        mode = DriveMode.TORQUE if c[kern.C_MODE] else DriveMode.SPEED
-        return Commands(mode, float(c[kern.C_SPEED]), float(c[kern.C_TORQUE]), self.state.hook_load_cmd,
-                        float(c[kern.C_HOOK]))
+        mode = DriveMode.TORQUE if c[pb.C_MODE] == pb.MODE_TORQUE else DriveMode.SPEED
+        return Commands(mode, float(c[pb.C_SPEED]), float(c[pb.C_TORQUE]), float(c[pb.C_HOOK_TARGET]),
+                        float(c[pb.C_HOOK]))
 
     def impose(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
         """Replace displacements and/or velocities (node-major DOF vectors) and restart from them.
@@ -327,10 +286,9 @@ class Simulator:
             s.q[:] = np.where(self.model.fixed, 0.0, q)
         if v is not None:
             s.v[:] = np.where(self.model.fixed, 0.0, v)
-        self._net_force(s, s.q, s.v, self._trial)
-        s.g[:] = self._trial.g
+        s.g[:] = self._net_force(s).g
         s.a[:] = self._rest_acceleration(s)
-        self._factorise(self._stepping(0), s)
+        self._factorise(self._level(0), s.kernel_state, s.commands)
 
     def retune(self, overrides: list[str] | tuple[str, ...] | dict[str, object]) -> Config:
         """Change parameters that change in the field, mid-run; returns the new config.
@@ -350,17 +308,14 @@ class Simulator:
             return self.config
         self.config = new
         if any(key.startswith("mud.") for key in changed):
-            state = self.state
             self._setup_model(new)
             self._initial_stale = True
-            self.state = state
         else:
-            self.params = pack_parameters(new, self.model)
+            self.params = pb.parameters(new, self.model)
             del self._levels[1:]
         s = self.state
-        self._net_force(s, s.q, s.v, self._trial)  # the HHT history term under the new parameters
-        s.g[:] = self._trial.g
-        self._factorise(self._stepping(0), s)
+        s.g[:] = self._net_force(s).g  # the HHT history term under the new parameters
+        self._factorise(self._level(0), s.kernel_state, s.commands)
         return new
 
     def reset(self) -> None:
@@ -368,12 +323,12 @@ class Simulator:
         if self._initial_stale:
             self.equilibrium = self._equilibrium()
             self._initial = self._initial_state(self.equilibrium)
-            self._factorise(self._stepping(0), self._initial)
-            self._initial_factor = (self._levels[0].factor.copy(), self._levels[0].factor_diagonal.copy())
+            self._factorise(self._level(0), self._initial.kernel_state, self._initial.commands)
+            self._initial_factor = self._factor_copy(self._levels[0])
             self._initial_stale = False
         self.state = self._initial.copy()
         del self._levels[1:]
-        self._levels[0].factor, self._levels[0].factor_diagonal = (f.copy() for f in self._initial_factor)
+        self._levels[0].rows, self._levels[0].diagonal = (f.copy() for f in self._initial_factor)
 
     # ------------------------------------------------------------------ stepping
 
@@ -391,27 +346,25 @@ class Simulator:
         s.time = s.steps * self.dt
 
     def _substep(self, depth: int) -> None:
-        s, t = self.state, self._trial
-        level = self._stepping(depth)
-        if level.factor is None:
-            self._factorise(level, s)
-        hook = s.commands[kern.C_HOOK]
-        rate = self.config.top_drive.hook_load_rate * level.dt
-        s.commands[kern.C_HOOK] = hook + min(max(s.hook_load_cmd - hook, -rate), rate)
+        s = self.state
+        level = self._level(depth)
+        if level.rows is None:
+            self._factorise(level, s.kernel_state, s.commands)
+        hook = kern.apply_hook_rate_limit(level.scheme, self.params, s.commands)
         iterations, residual = self._attempt(level, FAST_ITERATIONS)
         if iterations > FAST_ITERATIONS:
-            self._factorise(level, t)
+            self._factorise(level, self._trial, s.commands)
             s.refactorisations += 1
             iterations, residual = self._attempt(level, self.config.solver.max_iterations)
         if iterations <= self.config.solver.max_iterations:
-            self._commit()
+            kern.commit_step(self.string, self.params, s.kernel_state, s.surface, self._trial)
             if depth == 0 and iterations > REFACTOR_AFTER:  # as advance_steps does
-                self._factorise(level, s)
+                self._factorise(level, s.kernel_state, s.commands)
                 s.refactorisations += 1
             return
-        s.commands[kern.C_HOOK] = hook
+        s.commands[pb.C_HOOK] = hook
         if depth == MAX_HALVINGS:
-            raise SolverError(s.time + level.dt, iterations - 1, residual)
+            raise SolverError(s.time + level.scheme.dt, iterations - 1, residual)
         if depth > 0:
             self._substep(depth + 1)
             self._substep(depth + 1)
@@ -425,24 +378,10 @@ class Simulator:
             raise
         self.state.substeps += 2
 
-    def _attempt(self, level: _Stepping, max_iter: int) -> tuple[int, float]:
-        s, t, m = self.state, self._trial, self.model
-        return kern.hht_step(
-            level.dt, self.alpha, self.beta, self.gamma, self.config.solver.tolerance, max_iter, self._position,
-            level.factor, level.factor_diagonal, s.q, s.v, s.a, s.g, self._mass, self._stiffness, self._damping,
-            level.stiffness_damping, m.constant_force, m.fixed, m.element_length,
-            m.element_axial_stiffness, m.element_flow_force, m.element_spin_inertia,
-            m.node_clearance, m.node_contact_radius, m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness,
-            m.node_stick_damping, m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.bit,
-            s.drive, s.hist_phi, s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.bit, t.drive,
-            t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale)
-
-    def _commit(self) -> None:
-        s, t = self.state, self._trial
-        kern.commit_step(self.params, self._surface_step, self.model.bit_node * N_DOF, s.q, s.v, s.a, s.g,
-                         s.wall_force, s.wall_stuck, s.normal, s.axial_force, s.bit, s.drive, s.hist_phi, s.hist_u,
-                         s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal, t.axial_force, t.bit,
-                         t.drive)
+    def _attempt(self, level: _Level, max_iter: int) -> tuple[int, float]:
+        s = self.state
+        return kern.hht_step(level.scheme, max_iter, self._factor(level), self.matrices, self.string, self.params,
+                             s.commands, s.kernel_state, s.surface, self._trial, self._work)
 
     def advance(self, duration: float) -> None:
         """Step until ``duration`` more simulated seconds have passed (whole steps).
@@ -459,20 +398,11 @@ class Simulator:
                 self.step()
 
     def _fast_steps(self, count: int) -> int:
-        s, t, m = self.state, self._trial, self.model
-        level = self._stepping(0)
+        s, level = self.state, self._level(0)
         self._counters[0] = 0
-        done = kern.advance_steps(
-            count, s.hook_load_cmd, self.config.top_drive.hook_load_rate * self.dt, self._surface_step, level.dt,
-            self.alpha, self.beta, self.gamma, self.config.solver.tolerance, FAST_ITERATIONS, self._position,
-            level.factor, level.factor_diagonal, s.q, s.v, s.a, s.g, self._mass, self._stiffness, self._damping,
-            level.stiffness_damping, m.constant_force, m.fixed, m.element_length, m.element_axial_stiffness,
-            m.element_flow_force, m.element_spin_inertia, m.node_clearance, m.node_contact_radius,
-            m.node_wall_stiffness, m.node_wall_damping, m.node_stick_stiffness, m.node_stick_damping,
-            m.bit_node * N_DOF, self.params, s.commands, s.wall_force, s.wall_stuck, s.normal, s.axial_force, s.bit,
-            s.drive, s.hist_phi, s.hist_u, s.hist_meta, t.q, t.v, t.a, t.g, t.wall_force, t.wall_stuck, t.normal,
-            t.bit, t.drive, t.axial_force, t.residual, t.linear, t.total, t.nonlinear, *self._work, self.force_scale,
-            level.base_matrix, self._fixed_decoupled, REFACTOR_AFTER, self._counters)
+        done = kern.advance_steps(count, FAST_ITERATIONS, level.scheme, self._factor(level), self.matrices,
+                                  self.string, self.params, s.commands, s.kernel_state, s.surface, self._trial,
+                                  self._work, self._counters)
         s.refactorisations += int(self._counters[0])
         return done
 
@@ -482,10 +412,10 @@ class Simulator:
         s, m, cfg = self.state, self.model, self.config
         bit_speed = float(s.v[self._bit_theta])
         top = m.sections[int(m.element_section[0])]
-        surface_torque = top.torsional_stiffness * (s.q[DOF["theta_x"]] - s.q[N_DOF + DOF["theta_x"]]) / m.element_length[0]
+        surface_torque = top.torsional_stiffness * (s.q[TX] - s.q[N_DOF + TX]) / m.element_length[0]
         nodes = m.station_nodes
-        y = s.q[nodes * N_DOF + DOF["v"]]
-        z = s.q[nodes * N_DOF + DOF["w"]]
+        y = s.q[nodes * N_DOF + V]
+        z = s.q[nodes * N_DOF + W]
         lateral = LateralStations(
             axial_position=m.node_x[nodes].copy(), y=y.copy(), z=z.copy(), radial=np.hypot(y, z),
             contact_force=s.normal[nodes].copy(),
@@ -495,17 +425,17 @@ class Simulator:
             time=s.time,
             bit_speed=bit_speed,
             bit_rpm=bit_speed * 60.0 / (2.0 * math.pi),
-            wob=float(s.bit[kern.B_WOB]),
-            tob=float(s.bit[kern.B_TOB]),
+            wob=float(s.bit[pb.B_WOB]),
+            tob=float(s.bit[pb.B_TOB]),
             surface_torque=float(surface_torque),
-            top_drive_speed=float(s.v[DOF["theta_x"]]),
-            top_drive_speed_cmd=float(s.commands[kern.C_SPEED]),
-            motor_torque=float(s.drive[kern.D_MOTOR]),
-            hook_load=float(s.commands[kern.C_HOOK]),
-            depth_of_cut=float(s.bit[kern.B_DOC]),
+            top_drive_speed=float(s.v[TX]),
+            top_drive_speed_cmd=float(s.commands[pb.C_SPEED]),
+            motor_torque=float(s.drive[pb.D_MOTOR]),
+            hook_load=float(s.commands[pb.C_HOOK]),
+            depth_of_cut=float(s.bit[pb.B_DOC]),
             rop=float(s.v[self._bit_u]),
             bit_depth=cfg.well.vertical_length + m.length + u_bit - float(self._initial.q[self._bit_u]),
-            regime=BitRegime(int(s.bit[kern.B_REGIME])),
+            regime=BitRegime(int(s.bit[pb.B_REGIME])),
             stuck=abs(bit_speed) < cfg.output.stick_speed,
             lateral=lateral,
         )

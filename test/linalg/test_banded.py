@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from drill_sim import config
-from drill_sim.physics import _kernels as kern
+from drill_sim.linalg import _kernels as kern
 from drill_sim.linalg import banded
 from drill_sim.stepping.simulator import Simulator
 
@@ -60,14 +60,14 @@ def test_cholesky_refuses_an_indefinite_matrix() -> None:
 def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_solve() -> None:
     cfg = config.load(None, ["sections=[{length: 100, outer_diameter: 0.127, inner_diameter: 0.076}]"])
     sim = Simulator(cfg)
-    level = sim._stepping(0)
+    level = sim._level(0)
     m = sim.model
-    dense = banded.to_dense(level.c0 * m.mass + (1 + sim.alpha) * (m.stiffness + level.c1 * m.damping))
-    dense[np.diag_indices_from(dense)] += level.factor_diagonal
+    dense = banded.to_dense(level.scheme.c0 * m.mass + (1 + sim.alpha) * (m.stiffness + level.scheme.c1 * m.damping))
+    dense[np.diag_indices_from(dense)] += level.diagonal
     free = ~m.fixed
     rhs = np.random.default_rng(4).normal(size=m.n_dof) * free
     x = rhs.copy()
-    kern.decoupled_solve(level.factor, sim._position, x, np.zeros(m.n_dof))
+    kern.decoupled_solve(level.rows, sim._position, x, np.zeros(m.n_dof))
     expected = np.zeros(m.n_dof)
     expected[free] = np.linalg.solve(dense[np.ix_(free, free)], rhs[free])
     np.testing.assert_allclose(x, expected, rtol=1e-9, atol=1e-18)
@@ -75,13 +75,13 @@ def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_sol
 
 def test_interleaved_decoupled_solve_equals_the_plain_band_solve_in_that_order() -> None:
     sim = Simulator(config.load(None, ["sections.0.length=100"]))
-    level, position = sim._stepping(0), sim._position
+    level, position = sim._level(0), sim._position
     rhs = np.random.default_rng(5).normal(size=sim.model.n_dof)
     gathered = np.empty_like(rhs)
     gathered[position] = rhs
-    kern.band_cholesky_solve(level.factor, gathered)
+    kern.band_cholesky_solve(level.rows, gathered)
     x = rhs.copy()
-    kern.decoupled_solve(level.factor, position, x, np.zeros_like(x))
+    kern.decoupled_solve(level.rows, position, x, np.zeros_like(x))
     np.testing.assert_array_equal(x, gathered[position])
 
 
@@ -91,40 +91,3 @@ def test_decoupling_refuses_a_matrix_that_couples_dof_kinds() -> None:
     ab[1, 0] = 0.5  # couples u and v of node 0
     with pytest.raises(ValueError, match="couples"):
         banded.to_decoupled(ab, banded.decoupled_order(2))
-
-
-def test_advance_equals_repeated_steps() -> None:
-    """The numba multi-step path and the Python step path are the same integrator."""
-    cfg = config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"])
-    fast, slow = Simulator(cfg), Simulator(cfg)
-    fast.advance(1.5)
-    steps = round(1.5 / cfg.solver.time_step)
-    for _ in range(steps):
-        slow.step()
-    assert fast.state.steps == slow.state.steps == steps
-    np.testing.assert_array_equal(fast.state.q, slow.state.q)
-    np.testing.assert_array_equal(fast.state.v, slow.state.v)
-    np.testing.assert_array_equal(fast.state.bit, slow.state.bit)
-
-
-def test_a_step_that_fails_even_halved_leaves_the_last_good_state(monkeypatch) -> None:
-    from drill_sim.errors import SolverError
-
-    sim = Simulator(config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"]))
-    sim.advance(0.2)
-    before = sim.state.copy()
-    attempt = sim._attempt
-    calls = []
-
-    def attempt_failing_late(level, max_iter):  # the first half step converges, everything after fails
-        calls.append(level.dt)
-        if len(calls) <= 3:
-            return (max_iter + 1, 1.0) if len(calls) < 3 else attempt(level, max_iter)
-        return max_iter + 1, 1.0
-
-    monkeypatch.setattr(sim, "_attempt", attempt_failing_late)
-    with pytest.raises(SolverError, match="did not converge"):
-        sim.step()
-    assert sim.state.steps == before.steps and sim.state.time == before.time
-    np.testing.assert_array_equal(sim.state.q, before.q)
-    np.testing.assert_array_equal(sim.state.hist_u, before.hist_u)

@@ -9,12 +9,12 @@ from drill_sim import config
 from drill_sim.physics.model import DOF, N_DOF, build_model
 from drill_sim.physics.sections import Section
 from drill_sim.physics.statics import solve_static
-from drill_sim.stepping.simulator import pack_parameters
+from drill_sim.physics.bundles import parameters
 
 
 def equilibrium(cfg: config.Config):
     model = build_model(cfg)
-    eq = solve_static(model, pack_parameters(cfg, model), cfg.top_drive.initial_hook_load,
+    eq = solve_static(model, parameters(cfg, model), cfg.top_drive.initial_hook_load,
                       on_bottom=cfg.bit.initial_standoff == 0.0)
     return model, eq
 

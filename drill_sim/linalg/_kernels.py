@@ -1,0 +1,193 @@
+"""Numba kernels of the band linear algebra: Cholesky factor and solve, node-block products.
+
+The storage conventions are stated once in :mod:`drill_sim.linalg.banded`. The kernels use two
+layouts derived from the LAPACK lower band ``ab[i-j, j]``: the *row* layout of a Cholesky factor
+``row[i, m] = L[i, i-bw+m]`` (m = bw is the diagonal) for solves, whose diagonal slot holds
+1/L_ii (divisions are the slowest part of a thin-band solve), so the inner loops run on
+contiguous memory; and (diagonal, neighbour) node blocks (``banded.to_blocks``) for products.
+Each has a scipy/LAPACK twin in :mod:`drill_sim.linalg.banded` that the tests hold it to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+NB = dict(cache=True, nogil=True, fastmath=False)
+
+
+@numba.njit(**NB)
+def band_rows_from_lapack(factor, out):
+    """LAPACK lower band factor (pbtrf) → row layout used by :func:`band_cholesky_solve`."""
+    bands, n = factor.shape
+    bw = bands - 1
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            out[i, m] = factor[bw - m, j] if j >= 0 else 0.0
+        out[i, bw] = 1.0 / out[i, bw]
+
+
+@numba.njit(**NB)
+def band_cholesky(ab, out):
+    """Cholesky factor L (A = L Lᵀ) of a LAPACK lower band matrix into the row layout.
+
+    Returns False if A is not positive definite.
+    """
+    bands, n = ab.shape
+    bw = bands - 1
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            out[i, m] = ab[bw - m, j] if j >= 0 else 0.0
+    for i in range(n):
+        for m in range(bands):
+            j = i - bw + m
+            if j < 0:
+                continue
+            # L[i, j] = (A[i, j] - Σ_k L[i, k] L[j, k]) / L[j, j], k from max(i, j) - bw to j - 1
+            s = out[i, m]
+            for k in range(max(0, i - bw), j):
+                s -= out[i, k - i + bw] * out[j, k - j + bw]
+            if m == bw:
+                if s <= 0.0:
+                    return False
+                out[i, m] = math.sqrt(s)
+            else:
+                out[i, m] = s / out[j, bw]
+    for i in range(n):
+        out[i, bw] = 1.0 / out[i, bw]
+    return True
+
+
+@numba.njit(**NB)
+def band_cholesky_solve(rows, b):
+    """Solve L Lᵀ x = b in place, L in row layout (the work of LAPACK pbtrs)."""
+    n, bands = rows.shape
+    bw = bands - 1
+    for i in range(n):
+        s = b[i]
+        lo = max(0, bw - i)
+        for m in range(lo, bw):
+            s -= rows[i, m] * b[i - bw + m]
+        b[i] = s * rows[i, bw]
+    for i in range(n - 1, -1, -1):
+        x = b[i] * rows[i, bw]
+        b[i] = x
+        lo = max(0, bw - i)
+        for m in range(lo, bw):
+            b[i - bw + m] -= rows[i, m] * x
+
+
+@numba.njit(**NB)
+def block_matvec_add(diagonal, neighbour, x, scale, out):
+    """out += scale · A x with A as node blocks (see banded.to_blocks: NODE_PAIRS, NEIGHBOUR_PAIRS).
+
+    About five multiplications per DOF and no permutation: the cheapest exact product of the
+    linear matrices.
+    """
+    n = diagonal.shape[0]
+    for i in range(n):
+        o = 6 * i
+        d = diagonal[i]
+        u, vy, w, tx, ty, tz = x[o], x[o + 1], x[o + 2], x[o + 3], x[o + 4], x[o + 5]
+        out[o] += scale * d[0] * u
+        out[o + 3] += scale * d[1] * tx
+        out[o + 1] += scale * (d[2] * vy + d[3] * tz)
+        out[o + 5] += scale * (d[3] * vy + d[4] * tz)
+        out[o + 2] += scale * (d[5] * w + d[6] * ty)
+        out[o + 4] += scale * (d[6] * w + d[7] * ty)
+        if i + 1 < n:
+            e = neighbour[i]
+            p = o + 6
+            u2, vy2, w2, tx2, ty2, tz2 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5]
+            # rows of node i, columns of node i+1
+            out[o] += scale * e[0] * u2
+            out[o + 3] += scale * e[1] * tx2
+            out[o + 1] += scale * (e[2] * vy2 + e[3] * tz2)
+            out[o + 5] += scale * (e[4] * vy2 + e[5] * tz2)
+            out[o + 2] += scale * (e[6] * w2 + e[7] * ty2)
+            out[o + 4] += scale * (e[8] * w2 + e[9] * ty2)
+            # the transpose: rows of node i+1, columns of node i
+            out[p] += scale * e[0] * u
+            out[p + 3] += scale * e[1] * tx
+            out[p + 1] += scale * (e[2] * vy + e[4] * tz)
+            out[p + 5] += scale * (e[3] * vy + e[5] * tz)
+            out[p + 2] += scale * (e[6] * w + e[8] * ty)
+            out[p + 4] += scale * (e[7] * w + e[9] * ty)
+
+
+@numba.njit(**NB)
+def _forward_row(rows, work, r):
+    work[r] = (work[r] - rows[r, 0] * work[r - 3] - rows[r, 1] * work[r - 2] - rows[r, 2] * work[r - 1]) * rows[r, 3]
+
+
+@numba.njit(**NB)
+def _backward_row(rows, work, r):
+    x = work[r] * rows[r, 3]
+    work[r] = x
+    work[r - 1] -= rows[r, 2] * x
+    work[r - 2] -= rows[r, 1] * x
+    work[r - 3] -= rows[r, 0] * x
+
+
+@numba.njit(**NB)
+def decoupled_solve(rows, position, b, work):
+    """Solve S x = b in place for S factorised in the decoupled order with half-bandwidth 3.
+
+    Same result as gathering b into that order and calling :func:`band_cholesky_solve`, but the four independent
+    chains (axial, torsion, the two bending planes) advance node by node together, so their
+    dependency chains overlap in the processor instead of running one after another; the
+    factor entries that would cross between chains are zero, which makes the row updates safe.
+    """
+    n_dof = b.size
+    n = n_dof // 6
+    for i in range(n_dof):
+        work[position[i]] = b[i]
+    for r in range(3):  # the first rows of the axial chain have no predecessors
+        s = work[r]
+        for m in range(3 - r, 3):
+            s -= rows[r, m] * work[r - 3 + m]
+        work[r] = s * rows[r, 3]
+    for i in range(n):
+        if i >= 3:
+            _forward_row(rows, work, i)
+        _forward_row(rows, work, n + i)
+        _forward_row(rows, work, 2 * n + 2 * i)
+        _forward_row(rows, work, 2 * n + 2 * i + 1)
+        _forward_row(rows, work, 4 * n + 2 * i)
+        _forward_row(rows, work, 4 * n + 2 * i + 1)
+    for i in range(n - 1, -1, -1):
+        _backward_row(rows, work, 4 * n + 2 * i + 1)
+        _backward_row(rows, work, 4 * n + 2 * i)
+        _backward_row(rows, work, 2 * n + 2 * i + 1)
+        _backward_row(rows, work, 2 * n + 2 * i)
+        _backward_row(rows, work, n + i)
+        if i >= 3:
+            _backward_row(rows, work, i)
+    for r in range(2, -1, -1):
+        x = work[r] * rows[r, 3]
+        work[r] = x
+        for m in range(3 - r, 3):
+            work[r - 3 + m] -= rows[r, m] * x
+    for i in range(n_dof):
+        b[i] = work[position[i]]
+
+
+@numba.njit(**NB)
+def factorise_with_diagonal(base, position, fixed_decoupled, diagonal, factor):
+    """factor ← Cholesky of base + diag(diagonal) (node-major diagonal, decoupled-order base),
+    with the rows and columns of fixed DOFs replaced by the identity. False if not SPD."""
+    bands, n = base.shape
+    matrix = base.copy()
+    for i in range(n):
+        matrix[0, position[i]] += diagonal[i]
+    for i in range(n):
+        if fixed_decoupled[i]:
+            for k in range(bands):
+                matrix[k, i] = 0.0
+                if k > 0 and i - k >= 0:
+                    matrix[k, i - k] = 0.0
+            matrix[0, i] = 1.0
+    return band_cholesky(matrix, factor)

@@ -1,0 +1,232 @@
+"""The typed bundles the physics kernels take, and the one place that builds them.
+
+A kernel takes a handful of these instead of dozens of loose arrays (numba compiles
+``typing.NamedTuple`` s as structs, so a field access costs nothing):
+
+* :class:`StringArrays` — what the mesh fixes for a run, per element and per node;
+* :class:`Parameters` — the named scalar parameters (``params.contact.mu_k``,
+  ``params.drive.kp``, ``params.rock.eps``), grouped as the config groups them;
+* :class:`StepState` — everything a step evolves (the committed state and a trial share it);
+* :class:`RockSurface` — the ring buffer of the surface the bit left (RGD depth of cut).
+
+The commands in force travel as a short float vector indexed by ``C_*`` (the simulator writes
+it between batches); the bit's and the drive's few scalar states as vectors indexed by
+``B_*`` / ``D_*``, so a kernel can update them in place.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from drill_sim.config import BitLaw, Config
+from drill_sim.physics.dofs import N_DOF, TX, U
+from drill_sim.physics.model import DrillstringModel
+
+# --- closed choices of the bit law (BitParameters.law) ---------------------------------------
+BIT_RGD = 0  # Richard-Germay-Detournay: cutting + wear flats, delayed depth of cut
+BIT_VW = 1  # velocity-weakening friction on a rock face of finite stiffness
+
+# --- commands in force during a step (float64 vector) ---------------------------------------
+C_SPEED = 0  # ω_cmd, the drive's speed setpoint [rad/s]
+C_TORQUE = 1  # motor torque command [N·m]
+C_HOOK = 2  # hook load applied this step, after the rate limit [N]
+C_MODE = 3  # drive mode: 0 speed loop, 1 torque command
+C_HOOK_TARGET = 4  # hook load setpoint the applied hook load moves toward [N]
+C_COUNT = 5
+MODE_SPEED = 0.0
+MODE_TORQUE = 1.0
+
+# --- bit state (float64 vector) --------------------------------------------------------------
+B_TORQUE = 0  # elastic part of the bit's stick torque (resisting forward rotation positive) [N·m]
+B_STUCK = 1  # 1.0 while the bit's stick spring holds
+B_ROCK = 2  # rock face position under the bit (velocity-weakening law) [m]
+B_REGIME = 3  # BitRegime value
+B_WOB = 4  # weight on bit [N]
+B_TOB = 5  # torque on bit [N·m]
+B_DOC = 6  # depth of cut per revolution d [m]
+B_PRE_SLOPE = 7  # surface slope dU/dΦ before the oldest stored sample (steady pre-history) [m/rad]
+B_COUNT = 8
+
+# --- drive state (float64 vector) ------------------------------------------------------------
+D_INTEGRAL = 0  # ∫(ω_cmd - ω_td) dt of the speed loop [rad]
+D_MOTOR = 1  # motor torque applied [N·m]
+D_COUNT = 2
+
+# --- rock-surface ring buffer bookkeeping (int64 vector RockSurface.meta) --------------------
+HIST_START = 0
+HIST_COUNT = 1
+
+SURFACE_SAMPLES = 4096  # samples of the rock surface; with SURFACE_RESOLUTION they span > 2π/n_b
+SURFACE_RESOLUTION = 512  # samples per blade pitch 2π/n_b
+
+
+class StringArrays(NamedTuple):
+    """What the mesh fixes for a run (:class:`~drill_sim.physics.model.DrillstringModel` arrays)."""
+
+    element_length: np.ndarray  # l_e [m]
+    axial_stiffness: np.ndarray  # EA per element [N]
+    flow_force: np.ndarray  # constant effective-tension change from the mud flow per element [N]
+    spin_inertia: np.ndarray  # (n_el, 4, 4) R = ρI_p ∫ψᵀψ dx, the gyroscopic block [kg·m]
+    clearance: np.ndarray  # radial clearance δ per node [m]
+    contact_radius: np.ndarray  # R_c, the arm of wall friction torque per node [m]
+    wall_stiffness: np.ndarray  # k_im L_i per node [N/m]
+    wall_damping: np.ndarray  # c_im L_i per node [N·s/m]
+    stick_stiffness: np.ndarray  # k_t L_i, the wall stick spring per node [N/m]
+    stick_damping: np.ndarray  # c_t, critical for the node's torsion [N·s/m]
+    constant_force: np.ndarray  # f_ext: gravity and flow drag per DOF [N, N·m]
+    fixed: np.ndarray  # bool per DOF: Dirichlet, held at 0
+    bit_dof: int  # index of the bit node's u; its θx is bit_dof + TX
+
+
+class ContactParameters(NamedTuple):
+    """Wall friction (config ``contact.*``)."""
+
+    mu_s: float  # static friction coefficient μ_s [-]
+    mu_k: float  # kinetic friction coefficient μ_k [-]
+
+
+class DriveParameters(NamedTuple):
+    """Top drive and hoist (config ``top_drive.*``, the vertical section)."""
+
+    kp: float  # speed-loop proportional gain K_p [N·m·s/rad]
+    ki: float  # speed-loop integral gain K_i [N·m/rad]
+    max_torque: float  # motor torque limit T_max [N·m]
+    hook_load_rate: float  # slew rate of the applied hook load [N/s]
+    vertical_weight: float  # buoyed weight of the lumped vertical string W_v [N]
+
+
+class BitParameters(NamedTuple):
+    """The bit (config ``bit.*``) and the regularisation of its stick regime."""
+
+    law: int  # BIT_RGD or BIT_VW
+    blades: float  # number of blades n_b [-]
+    radius: float  # bit radius a [m]
+    stick_stiffness: float  # k_b, torsional stick spring [N·m/rad]
+    stick_damping: float  # c_b = 2 sqrt(k_b J_bit), critical [N·m·s/rad]
+    surface_step: float  # bit angle between stored rock-surface samples [rad]
+
+
+class RockParameters(NamedTuple):
+    """RGD bit-rock law (config ``bit.rgd.*``; paper eqs 12-16)."""
+
+    eps: float  # intrinsic specific energy ε [Pa]
+    zeta: float  # cutting-force orientation ζ [-]
+    sigma: float  # wear-flat contact strength σ [Pa]
+    wear_flat_length: float  # ℓ [m]
+    mu: float  # bit-rock friction μ [-]
+    gamma: float  # bit geometry number γ [-]
+    ramp_depth: float  # depth of cut d_f over which the wear-flat contact builds up [m]
+
+
+class WeakeningParameters(NamedTuple):
+    """Velocity-weakening bit law (config ``bit.velocity_weakening.*``)."""
+
+    mu_s: float  # static bit friction [-]
+    mu_k: float  # kinetic bit friction [-]
+    stribeck_speed: float  # ω_s of μ(Ω) = μ_k + (μ_s - μ_k) exp(-|Ω|/ω_s) [rad/s]
+    rock_stiffness: float  # k_r, axial stiffness of the rock face [N/m]
+    drillability: float  # advance of the rock face per revolution and newton [m/(N·rev)]
+
+
+class Parameters(NamedTuple):
+    """Every named scalar parameter a kernel reads."""
+
+    contact: ContactParameters
+    drive: DriveParameters
+    bit: BitParameters
+    rock: RockParameters
+    weakening: WeakeningParameters
+
+
+class StepState(NamedTuple):
+    """Everything one step evolves; the committed state and a step's trial are both one."""
+
+    q: np.ndarray  # displacements, node-major [m, rad]
+    v: np.ndarray  # velocities [m/s, rad/s]
+    a: np.ndarray  # accelerations [m/s², rad/s²]
+    g: np.ndarray  # net non-inertial force K q + C v + f_nl - f_ext [N, N·m] (HHT needs it)
+    wall_force: np.ndarray  # (n_nodes, 2) elastic wall friction force (circumferential, axial) [N]
+    wall_stuck: np.ndarray  # (n_nodes,) int8: 1 while the contact's stick spring holds
+    normal: np.ndarray  # (n_nodes,) wall normal force [N]
+    axial_force: np.ndarray  # (n_el,) effective tension [N]
+    bit: np.ndarray  # B_* vector
+    drive: np.ndarray  # D_* vector
+
+
+class RockSurface(NamedTuple):
+    """Ring buffer of the rock surface the blades left, as axial position over bit angle."""
+
+    angle: np.ndarray  # bit angle Φ of each sample [rad], increasing
+    position: np.ndarray  # axial position U of the surface there [m]
+    meta: np.ndarray  # int64 (HIST_START, HIST_COUNT)
+
+
+def string_arrays(model: DrillstringModel) -> StringArrays:
+    """The model's per-element and per-node arrays as the kernels take them."""
+    return StringArrays(
+        element_length=model.element_length, axial_stiffness=model.element_axial_stiffness,
+        flow_force=model.element_flow_force, spin_inertia=model.element_spin_inertia,
+        clearance=model.node_clearance, contact_radius=model.node_contact_radius,
+        wall_stiffness=model.node_wall_stiffness, wall_damping=model.node_wall_damping,
+        stick_stiffness=model.node_stick_stiffness, stick_damping=model.node_stick_damping,
+        constant_force=model.constant_force, fixed=model.fixed, bit_dof=model.bit_node * N_DOF + U,
+    )
+
+
+def parameters(config: Config, model: DrillstringModel) -> Parameters:
+    """The config's scalar parameters, named, in SI units.
+
+    The bit's stick spring gets the damping that makes it critical for the bit's polar inertia
+    (the set-valued stick regime is regularised; an undamped spring would ring and break loose
+    early: found by the torsional-pendulum closed-form test).
+    """
+    c, bit, rgd, vw, td = config.contact, config.bit, config.bit.rgd, config.bit.velocity_weakening, config.top_drive
+    bit_inertia = model.mass[0, model.bit_node * N_DOF + TX]
+    return Parameters(
+        contact=ContactParameters(mu_s=c.static_friction, mu_k=c.kinetic_friction),
+        drive=DriveParameters(kp=td.speed_kp, ki=td.speed_ki, max_torque=td.max_torque,
+                              hook_load_rate=td.hook_load_rate, vertical_weight=model.vertical_weight),
+        bit=BitParameters(
+            law=BIT_VW if bit.law is BitLaw.VELOCITY_WEAKENING else BIT_RGD, blades=float(bit.blades),
+            radius=bit.radius, stick_stiffness=bit.stick_stiffness,
+            stick_damping=2.0 * math.sqrt(bit.stick_stiffness * bit_inertia),
+            surface_step=2.0 * math.pi / bit.blades / SURFACE_RESOLUTION,
+        ),
+        rock=RockParameters(eps=rgd.intrinsic_specific_energy, zeta=rgd.cutting_orientation,
+                            sigma=rgd.contact_strength, wear_flat_length=rgd.wear_flat_length, mu=rgd.friction,
+                            gamma=rgd.geometry_number, ramp_depth=rgd.contact_ramp_depth),
+        weakening=WeakeningParameters(mu_s=vw.static_friction, mu_k=vw.kinetic_friction,
+                                      stribeck_speed=vw.stribeck_speed, rock_stiffness=vw.rock_stiffness,
+                                      drillability=vw.drillability),
+    )
+
+
+def new_step_state(model: DrillstringModel) -> StepState:
+    """A zeroed :class:`StepState` sized for ``model``."""
+    n, nn, ne = model.n_dof, model.n_nodes, model.element_length.size
+    return StepState(q=np.zeros(n), v=np.zeros(n), a=np.zeros(n), g=np.zeros(n), wall_force=np.zeros((nn, 2)),
+                     wall_stuck=np.zeros(nn, dtype=np.int8), normal=np.zeros(nn), axial_force=np.zeros(ne),
+                     bit=np.zeros(B_COUNT), drive=np.zeros(D_COUNT))
+
+
+def copy_state(state: StepState) -> StepState:
+    return StepState(*(np.copy(field) for field in state))
+
+
+def new_rock_surface(size: int = SURFACE_SAMPLES) -> RockSurface:
+    """An empty surface history holding one sample (the caller sets it)."""
+    return RockSurface(angle=np.zeros(size), position=np.zeros(size), meta=np.array([0, 1], dtype=np.int64))
+
+
+def new_commands() -> np.ndarray:
+    return np.zeros(C_COUNT)
+
+
+__all__ = [
+    "BIT_RGD", "BIT_VW", "BitParameters", "ContactParameters", "DriveParameters", "Parameters", "RockParameters",
+    "RockSurface", "StepState", "StringArrays", "WeakeningParameters", "copy_state", "new_commands",
+    "new_rock_surface", "new_step_state", "parameters", "string_arrays",
+]
