@@ -20,16 +20,22 @@ class CommandError(DrillSimError):
 
 
 class SolverError(DrillSimError):
-    """The implicit step did not converge; carries time, iterations and residual."""
+    """A time step failed; carries time, iterations, residual and the physical cause if one was found."""
 
-    def __init__(self, time: float, iterations: int, residual: float) -> None:
-        super().__init__(
-            f"Newton iteration did not converge at t = {time:.6f} s after {iterations} iterations "
-            f"(relative residual {residual:.3e}); reduce solver.time_step"
-        )
+    def __init__(self, time: float, iterations: int, residual: float, cause: str | None = None) -> None:
+        if cause is not None:
+            message = f"the step at t = {time:.6f} s failed: {cause}"
+        elif iterations == 0:
+            message = (f"the effective matrix is not positive definite at t = {time:.6f} s "
+                       f"(a negative tangent stiffness); check the configuration's stiffness and load values")
+        else:
+            message = (f"Newton iteration did not converge at t = {time:.6f} s after {iterations} iterations "
+                       f"(relative residual {residual:.3e}); reduce solver.time_step")
+        super().__init__(message)
         self.time = time
         self.iterations = iterations
         self.residual = residual
+        self.cause = cause
 
 
 class StaticsError(DrillSimError):

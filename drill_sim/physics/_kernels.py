@@ -58,6 +58,8 @@ def surface_at(phi, surface, pre_slope):
         else:
             hi = mid
     i0, i1 = (start + lo) % size, (start + hi) % size
+    if not angle[i1] > angle[i0]:  # one sample, or a NaN angle from a diverged trial
+        return position[i0]
     w = (phi - angle[i0]) / (angle[i1] - angle[i0])
     return position[i0] + w * (position[i1] - position[i0])
 

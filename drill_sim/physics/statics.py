@@ -21,6 +21,7 @@ from drill_sim.errors import StaticsError
 from drill_sim.linalg import banded
 from drill_sim.linalg._kernels import block_matvec_add
 from drill_sim.physics import _kernels as kern
+from drill_sim.physics import buckling
 from drill_sim.physics import bundles as pb
 from drill_sim.physics.dofs import N_DOF, TX, U, V
 from drill_sim.physics.model import DrillstringModel
@@ -70,8 +71,7 @@ def solve_static(
                                          banded.to_general_band(banded.pinned(tangent, fixed)), -g_free)
         q += np.where(fixed, 0.0, step)
     else:
-        raise StaticsError(f"static equilibrium did not converge in {max_iter} iterations "
-                           f"(largest residual {np.abs(g_free).max() / scale:.3g} of the load scale)")
+        raise StaticsError(_failure(model, params, hook_load, on_bottom, max_iter, np.abs(g_free).max() / scale))
 
     g = scratch.net_force(q, np.zeros(n, dtype=bool))
     if on_bottom:
@@ -81,6 +81,18 @@ def solve_static(
         wob = 0.0
         hook = hook_load - g[top_u]  # the hook takes up the top node's reaction
     return Equilibrium(q, wob, hook, scratch.trial.axial_force.copy(), scratch.trial.normal.copy(), iteration)
+
+
+def _failure(model: DrillstringModel, params: pb.Parameters, hook_load: float, on_bottom: bool, iterations: int,
+             residual: float) -> str:
+    """Why statics failed, in one line: buckling under the nominal axial load if that explains it."""
+    text = f"static equilibrium did not converge in {iterations} iterations (residual {residual:.3g} of the load scale)"
+    if on_bottom:
+        nominal = model.element_flow_force - (params.drive.vertical_weight - hook_load)
+        loads = buckling.check(model, nominal)
+        if loads.buckled:
+            return f"{text}: {loads.describe()}"
+    return text
 
 
 class _Scratch:

@@ -103,6 +103,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, dt, string, params, cmd, state, surface, trial)
         worst = 0.0
+        diverged = False
         for i in range(n):
             if fixed[i]:
                 residual[i] = 0.0
@@ -111,6 +112,10 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             residual[i] = r
             if abs(r) > worst:
                 worst = abs(r)
+            elif r != r:  # NaN: the iteration left the physical range
+                diverged = True
+        if diverged or worst == math.inf:
+            return max_iter + 1, math.inf
         relative = worst / scheme.force_scale
         if relative <= scheme.tolerance:
             # g₁ = K q₁ + C v₁ + f_nl - f_ext; the linear part moved by (K + c₁C) Σ Δ since the predictor
@@ -194,7 +199,8 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
     step that took more than ``scheme.refactor_after`` iterations the factor is renewed from the
     new state's tangent (``counters[0]`` counts these); a band of half-width 3 costs about a
     solve. Returns the number of steps committed; the caller takes a stalled step through the
-    slow path (refactorisation, then step halving).
+    slow path (refactorisation, then step halving). If the renewed matrix is not positive
+    definite, ``counters[1]`` is set and the batch ends after the step that was committed.
     """
     for k in range(n_steps):
         hook = apply_hook_rate_limit(scheme, params, cmd)
@@ -207,5 +213,6 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
             if renew_factor(scheme, factor, string, params, cmd, state):
                 counters[0] += 1
             else:
+                counters[1] = 1
                 return k + 1
     return n_steps

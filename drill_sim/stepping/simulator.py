@@ -15,6 +15,8 @@ and force evaluations), and a refactorisation O(n b²).
 from __future__ import annotations
 
 import math
+from time import perf_counter
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import NamedTuple
 
@@ -26,6 +28,7 @@ from drill_sim.linalg import banded
 from drill_sim.outputs import BitRegime, LateralStations, Outputs
 from drill_sim.physics import bundles as pb
 from drill_sim.physics import _kernels as physics_kernels
+from drill_sim.physics import buckling
 from drill_sim.physics.dofs import N_DOF, TX, U, V, W
 from drill_sim.physics.model import DrillstringModel, build_model
 from drill_sim.physics.statics import Equilibrium, solve_static
@@ -34,6 +37,8 @@ from drill_sim.stepping import _kernels as kern
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
 REFACTOR_AFTER = 5  # a step needing more iterations renews the factor for the next (cheap at bandwidth 3)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
+BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
+MAX_BATCH_STEPS = 1 << 20
 RUNTIME_KEYS = (  # config keys that change in the field and so may change mid-run (Simulator.retune)
     "bit.rgd.",
     "bit.velocity_weakening.",
@@ -153,7 +158,8 @@ class Simulator:
         self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
         n = m.n_dof
         self._work = kern.Work(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
-        self._counters = np.zeros(1, dtype=np.int64)
+        self._batch_steps = 64  # grows to BATCH_WALL_S of steps after the first batch
+        self._counters = np.zeros(2, dtype=np.int64)  # refactorisations, 1 if a renewed factor was not SPD
         self._levels: list[_Level] = []
         self._trial = pb.new_step_state(m)
         self._bit_u = m.bit_node * N_DOF + U
@@ -237,7 +243,14 @@ class Simulator:
         level.rows = np.empty((n, level.base_matrix.shape[0]))
         level.diagonal = np.zeros(n)
         if not kern.renew_factor(level.scheme, self._factor(level), self.string, self.params, commands, state):
-            raise SolverError(self.time if hasattr(self, "state") else 0.0, 0, float("nan"))
+            level.rows = None  # the next step factorises again
+            raise self._failure(0, math.nan, state.axial_force)
+
+    def _failure(self, iterations: int, residual: float, axial_force: np.ndarray) -> SolverError:
+        """The error of a failed step, naming buckling as its cause when the last good state shows it."""
+        at = self.state.time if hasattr(self, "state") else 0.0
+        loads = buckling.check(self.model, axial_force)
+        return SolverError(at, iterations, residual, loads.describe() if loads.buckled else None)
 
     def _net_force(self, state: SimState) -> pb.StepState:
         """The net force and force-side state at ``state``'s own q, v (into the trial arrays)."""
@@ -364,7 +377,7 @@ class Simulator:
             return
         s.commands[pb.C_HOOK] = hook
         if depth == MAX_HALVINGS:
-            raise SolverError(s.time + level.scheme.dt, iterations - 1, residual)
+            raise self._failure(iterations - 1, residual, s.axial_force)
         if depth > 0:
             self._substep(depth + 1)
             self._substep(depth + 1)
@@ -383,27 +396,51 @@ class Simulator:
         return kern.hht_step(level.scheme, max_iter, self._factor(level), self.matrices, self.string, self.params,
                              s.commands, s.kernel_state, s.surface, self._trial, self._work)
 
-    def advance(self, duration: float) -> None:
+    def advance(self, duration: float, stop: Callable[[], bool] | None = None) -> bool:
         """Step until ``duration`` more simulated seconds have passed (whole steps).
 
-        Runs of ordinary steps go through one numba call; a step that stalls takes the slow
-        path of :meth:`step`. The result is identical to calling :meth:`step` repeatedly.
+        Runs of ordinary steps go through numba in batches of about ``BATCH_WALL_S`` of wall time
+        each; a step that stalls takes the slow path of :meth:`step`. The result is identical to
+        calling :meth:`step` repeatedly. ``stop`` is asked between batches: when it returns True
+        the call returns early (at a whole step) with False, so a signal is answered promptly
+        whatever the time step or mesh. Returns True when the whole duration was simulated.
         """
         s = self.state
         target = s.steps + int(round(duration / self.dt))
         while s.steps < target:
-            s.steps += self._fast_steps(target - s.steps)
+            if stop is not None and stop():
+                return False
+            count = min(target - s.steps, self._batch_steps)
+            started = perf_counter()
+            done = self._fast_steps(count)
+            s.steps += done
             s.time = s.steps * self.dt
-            if s.steps < target:
+            if done == count:
+                self._adapt_batch(count, perf_counter() - started)
+            elif s.steps < target:
                 self.step()
+        return True
+
+    def _adapt_batch(self, steps: int, wall: float) -> None:
+        """Size the next batches to take about BATCH_WALL_S of wall time."""
+        per_step = wall / steps
+        if per_step > 0.0:
+            self._batch_steps = max(1, min(MAX_BATCH_STEPS, int(BATCH_WALL_S / per_step)))
 
     def _fast_steps(self, count: int) -> int:
         s, level = self.state, self._level(0)
-        self._counters[0] = 0
+        if level.rows is None:
+            self._factorise(level, s.kernel_state, s.commands)
+        self._counters[:] = 0
         done = kern.advance_steps(count, FAST_ITERATIONS, level.scheme, self._factor(level), self.matrices,
                                   self.string, self.params, s.commands, s.kernel_state, s.surface, self._trial,
                                   self._work, self._counters)
         s.refactorisations += int(self._counters[0])
+        if self._counters[1]:
+            s.steps += done
+            s.time = s.steps * self.dt
+            level.rows = None
+            raise self._failure(0, math.nan, s.axial_force)
         return done
 
     # ------------------------------------------------------------------ outputs

@@ -44,3 +44,32 @@ def test_a_step_that_fails_even_halved_leaves_the_last_good_state(monkeypatch) -
     assert sim.state.steps == before.steps and sim.state.time == before.time
     np.testing.assert_array_equal(sim.state.q, before.q)
     np.testing.assert_array_equal(sim.state.surface.position, before.surface.position)
+
+
+def test_advance_in_small_batches_equals_one_batch(monkeypatch) -> None:
+    """Batching (how often a stop request is seen) does not change the result."""
+    from drill_sim.stepping import simulator as simulator_module
+
+    cfg = config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"])
+    whole = Simulator(cfg)
+    whole.advance(1.0)
+    monkeypatch.setattr(simulator_module, "MAX_BATCH_STEPS", 7)
+    batched = Simulator(cfg)
+    batched.advance(1.0)
+    assert batched._batch_steps <= 7
+    np.testing.assert_array_equal(whole.state.q, batched.state.q)
+    np.testing.assert_array_equal(whole.state.bit, batched.state.bit)
+
+
+def test_advance_answers_a_stop_request_between_batches() -> None:
+    sim = Simulator(config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=5"]))
+    asked = []
+
+    def stop() -> bool:
+        asked.append(sim.state.steps)
+        return len(asked) > 2
+
+    assert sim.advance(100.0, stop) is False
+    assert 0 < sim.state.steps < round(100.0 / sim.dt)
+    assert sim.time == sim.state.steps * sim.dt  # stopped at a whole step
+    assert sim.advance(0.01) is True

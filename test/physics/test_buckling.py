@@ -1,0 +1,71 @@
+"""Buckling: solver failures that a compressed string causes name that cause."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from drill_sim import config
+from drill_sim.errors import SolverError, StaticsError
+from drill_sim.physics import buckling
+from drill_sim.physics.model import build_model
+from drill_sim.stepping.simulator import Simulator
+
+
+def slender_rod(uniform_string, vertical_length: float):
+    """100 m of 20/10 mm steel rod on the wall, pushed by a lumped vertical string."""
+    return uniform_string(100.0, od=0.02, id_=0.01, element=5.0,
+                          well={"vertical_length": vertical_length, "gravity": 9.81},
+                          top_drive={"initial_speed_cmd": 2.0})
+
+
+def test_dawson_paslay_and_euler_loads_of_a_pipe_on_the_wall(make_uniform_string) -> None:
+    model = build_model(slender_rod(make_uniform_string, 10.0))
+    section = model.sections[0]
+    ei = section.bending_stiffness
+    w = 9.81 * section.mass_per_length  # no mud
+    r = model.node_clearance[1]
+    sinusoidal = 2.0 * math.sqrt(ei * w / r)  # Dawson & Paslay (1984), horizontal hole
+    span = math.pi**2 * ei / 5.0**2
+    assert span < sinusoidal  # for this rod a 5 m span goes first
+    result = buckling.check(model, np.full(model.element_length.size, -0.9 * span))
+    assert not result.buckled and result.load == pytest.approx(span, rel=1e-9)
+    result = buckling.check(model, np.full(model.element_length.size, -1.1 * span))
+    assert result.buckled and result.mode == "Euler of a mesh span"
+    assert result.longest_stable_span == pytest.approx(5.0 / math.sqrt(1.1), rel=1e-9)
+
+
+def test_helical_load_is_root_two_above_sinusoidal(make_uniform_string) -> None:
+    model = build_model(config.with_overrides(slender_rod(make_uniform_string, 10.0), ["mesh.max_element_length=0.5"]))
+    section = model.sections[0]
+    sinusoidal = 2.0 * math.sqrt(section.bending_stiffness * 9.81 * section.mass_per_length / model.node_clearance[1])
+    below = buckling.check(model, np.full(model.element_length.size, -1.2 * sinusoidal))
+    above = buckling.check(model, np.full(model.element_length.size, -1.5 * sinusoidal))
+    assert below.mode == "sinusoidal" and below.load == pytest.approx(sinusoidal, rel=1e-6)
+    assert above.mode == "helical" and above.load == pytest.approx(math.sqrt(2.0) * sinusoidal, rel=1e-6)
+
+
+def test_a_step_that_fails_under_buckling_says_so_and_keeps_the_last_good_state(make_uniform_string) -> None:
+    sim = Simulator(slender_rod(make_uniform_string, 1000.0))
+    with pytest.raises(SolverError, match="buckled") as info:
+        sim.advance(2.0)
+    assert "reduce solver.time_step" not in str(info.value)
+    assert np.all(np.isfinite(sim.state.q))
+
+
+def test_a_diverging_trial_is_a_solver_failure_not_an_arithmetic_error(make_uniform_string) -> None:
+    """A Newton iteration that runs into NaN is a stalled step (retried, halved), never a ZeroDivisionError."""
+    sim = Simulator(slender_rod(make_uniform_string, 300.0))
+    try:
+        sim.advance(2.0)
+    except SolverError:
+        pass
+    assert np.all(np.isfinite(sim.state.q))
+
+
+def test_statics_on_a_mesh_too_coarse_for_its_compression_names_the_span() -> None:
+    cfg = config.load("config/default.yaml", ["mesh.max_element_length=30"])
+    with pytest.raises(StaticsError, match=r"buckled.*mesh.max_element_length below"):
+        Simulator(cfg)
