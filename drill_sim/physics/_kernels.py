@@ -116,19 +116,23 @@ def element_forces(q, v, string, g, axial_force):
     F = diag(1, -1, 1, -1) (elements.gyroscopic_matrix; paper eqs 5b-7, read as the
     gyroscopic coupling of a spinning shaft). ``axial_force`` receives P per element.
     """
+    # arrays are taken out of the bundle once: an access inside the loop would cost a
+    # reference-count update per iteration
+    lengths, axial_stiffness, flow_force, spin_inertia = (string.element_length, string.axial_stiffness,
+                                                          string.flow_force, string.spin_inertia)
     gy = np.empty(4)
     gz = np.empty(4)
-    for e in range(string.element_length.size):
+    for e in range(lengths.size):
         o, o2 = N_DOF * e, N_DOF * (e + 1)
-        le = string.element_length[e]
+        le = lengths[e]
         # x-y plane (v, θz); x-z plane in the flipped variables (w, -θy)
         v1, t1, v2, t2 = q[o + V], q[o + TZ], q[o2 + V], q[o2 + TZ]
         w1, s1, w2, s2 = q[o + W], -q[o + TY], q[o2 + W], -q[o2 + TY]
         geometric_product(le, v1, t1, v2, t2, gy)
         geometric_product(le, w1, s1, w2, s2, gz)
         quad = v1 * gy[0] + t1 * gy[1] + v2 * gy[2] + t2 * gy[3] + w1 * gz[0] + s1 * gz[1] + w2 * gz[2] + s2 * gz[3]
-        ea = string.axial_stiffness[e]
-        p = ea * ((q[o2 + U] - q[o + U]) / le + 0.5 * quad / le) + string.flow_force[e]
+        ea = axial_stiffness[e]
+        p = ea * ((q[o2 + U] - q[o + U]) / le + 0.5 * quad / le) + flow_force[e]
         axial_force[e] = p
         extra = ea * 0.5 * quad / le
         g[o + U] -= extra
@@ -144,7 +148,7 @@ def element_forces(q, v, string, g, axial_force):
         spin = 0.5 * (v[o + TX] + v[o2 + TX])
         if spin == 0.0:
             continue
-        r = string.spin_inertia[e]
+        r = spin_inertia[e]
         vy0, vy1, vy2, vy3 = v[o + V], v[o + TZ], v[o2 + V], v[o2 + TZ]
         # F·v_xz with v_xz = (ẇ1, θ̇y1, ẇ2, θ̇y2)
         fz0, fz1, fz2, fz3 = v[o + W], -v[o + TY], v[o2 + W], -v[o2 + TY]
@@ -172,11 +176,14 @@ def wall_forces(q, v, string, contact, committed, trial):
     """
     q0, f_t0, stuck0 = committed.q, committed.wall_force, committed.wall_stuck
     g, f_t, stuck, normal = trial.g, trial.wall_force, trial.wall_stuck, trial.normal
-    for i in range(string.clearance.size):
+    clearance, arms = string.clearance, string.contact_radius
+    k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
+    mu_s, mu_k = contact.mu_s, contact.mu_k
+    for i in range(clearance.size):
         o = N_DOF * i
         y, z = q[o + V], q[o + W]
         r = math.sqrt(y * y + z * z)
-        pen = r - string.clearance[i]
+        pen = r - clearance[i]
         if pen <= 0.0 or r == 0.0:
             normal[i] = 0.0
             f_t[i, 0] = 0.0
@@ -186,30 +193,30 @@ def wall_forces(q, v, string, contact, committed, trial):
         ny, nz = y / r, z / r
         ty, tz = -nz, ny
         rate = ny * v[o + V] + nz * v[o + W]
-        fn = string.wall_stiffness[i] * pen + string.wall_damping[i] * rate
+        fn = k_wall[i] * pen + c_wall[i] * rate
         if fn < 0.0:
             fn = 0.0
         normal[i] = fn
         g[o + V] += fn * ny
         g[o + W] += fn * nz
-        arm = string.contact_radius[i]
+        arm = arms[i]
         slip_c = ty * (q[o + V] - q0[o + V]) + tz * (q[o + W] - q0[o + W]) + arm * (q[o + TX] - q0[o + TX])
         slip_a = q[o + U] - q0[o + U]
         rate_c = ty * v[o + V] + tz * v[o + W] + arm * v[o + TX]
-        k_t, c_t = string.stick_stiffness[i], string.stick_damping[i]
+        k_t, c_t = k_stick[i], c_stick[i]
         elastic_c = f_t0[i, 0] - k_t * slip_c
         elastic_a = f_t0[i, 1] - k_t * slip_a
         trial_c = elastic_c - c_t * rate_c
         trial_a = elastic_a - c_t * v[o + U]
         size = math.sqrt(trial_c * trial_c + trial_a * trial_a)
-        capacity = (contact.mu_s if stuck0[i] else contact.mu_k) * fn
+        capacity = (mu_s if stuck0[i] else mu_k) * fn
         if size <= capacity:
             fc, fa = trial_c, trial_a
             f_t[i, 0] = elastic_c
             f_t[i, 1] = elastic_a
             stuck[i] = 1
         else:
-            scale = contact.mu_k * fn / size
+            scale = mu_k * fn / size
             fc, fa = trial_c * scale, trial_a * scale
             f_t[i, 0] = fc
             f_t[i, 1] = fa
@@ -328,9 +335,9 @@ def nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial):
     Writes the trial's contact, friction, bit and drive state beside ``trial.g``; reads the
     committed state (the friction history) from ``committed``.
     """
-    g = trial.g
+    g, constant_force = trial.g, string.constant_force
     for i in range(g.size):
-        g[i] = -string.constant_force[i]
+        g[i] = -constant_force[i]
     element_forces(q, v, string, g, trial.axial_force)
     wall_forces(q, v, string, params.contact, committed, trial)
     bit_forces(q, v, string, params, committed, surface, trial)
@@ -344,11 +351,11 @@ def net_force(q, v, dt, matrices, string, params, cmd, committed, surface, trial
     ``matrices`` holds K and C (and M) as (diagonal, neighbour) node blocks (banded.to_blocks).
     """
     nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial)
-    g = trial.g
+    g, fixed = trial.g, string.fixed
     block_matvec_add(matrices.stiffness[0], matrices.stiffness[1], q, 1.0, g)
     block_matvec_add(matrices.damping[0], matrices.damping[1], v, 1.0, g)
     for i in range(g.size):
-        if string.fixed[i]:
+        if fixed[i]:
             g[i] = 0.0
 
 
@@ -366,19 +373,21 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     for i in range(out.size):
         out[i] = 0.0
     scale = 1.0 + alpha
-    for i in range(string.clearance.size):
+    clearance, arms, normal, stuck = string.clearance, string.contact_radius, state.normal, state.wall_stuck
+    k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
+    for i in range(clearance.size):
         o = N_DOF * i
         r = math.sqrt(q[o + V] ** 2 + q[o + W] ** 2)
-        if r > string.clearance[i]:
+        if r > clearance[i]:
             ny, nz = q[o + V] / r, q[o + W] / r
-            normal_stiffness = string.wall_stiffness[i] + c1 * string.wall_damping[i]
-            hoop = state.normal[i] / r
+            normal_stiffness = k_wall[i] + c1 * c_wall[i]
+            hoop = normal[i] / r
             out[o + V] += scale * (normal_stiffness * ny * ny + hoop * nz * nz)
             out[o + W] += scale * (normal_stiffness * nz * nz + hoop * ny * ny)
-            if state.wall_stuck[i]:
-                stick = string.stick_stiffness[i] + c1 * string.stick_damping[i]
+            if stuck[i]:
+                stick = k_stick[i] + c1 * c_stick[i]
                 out[o + U] += scale * stick
-                out[o + TX] += scale * stick * string.contact_radius[i] ** 2
+                out[o + TX] += scale * stick * arms[i] ** 2
     bit_p, rock, bit = params.bit, params.rock, state.bit
     u_dof = string.bit_dof
     if bit_p.law == BIT_RGD:

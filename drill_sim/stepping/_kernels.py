@@ -79,8 +79,9 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     q, v, a, fixed = state.q, state.v, state.a, string.fixed
     q1, v1, a1, g1 = trial.q, trial.v, trial.a, trial.g
     linear, total, residual, predictor = work.linear, work.total, work.residual, work.predictor_force
+    g0, diagonal, solve_work, rows, position = state.g, factor.diagonal, work.solve, factor.rows, factor.position
     n = q.size
-    dt, alpha = scheme.dt, scheme.alpha
+    dt, alpha, c0, c1 = scheme.dt, scheme.alpha, scheme.c0, scheme.c1
     scale = 1.0 + alpha
     for i in range(n):
         # predictor: constant acceleration over the step
@@ -108,7 +109,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             if fixed[i]:
                 residual[i] = 0.0
                 continue
-            r = linear[i] + scale * g1[i] - alpha * state.g[i]
+            r = linear[i] + scale * g1[i] - alpha * g0[i]
             residual[i] = r
             if abs(r) > worst:
                 worst = abs(r)
@@ -125,16 +126,16 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             return it, relative
         for i in range(n):
             linear[i] -= residual[i]  # S_lin Δ = -R - D Δ, first part
-        decoupled_solve(factor.rows, factor.position, residual, work.solve)
+        decoupled_solve(rows, position, residual, solve_work)
         for i in range(n):
             if fixed[i]:
                 continue
             dq = -residual[i]
             q1[i] += dq
-            v1[i] += scheme.c1 * dq
-            a1[i] += scheme.c0 * dq
+            v1[i] += c1 * dq
+            a1[i] += c0 * dq
             total[i] += dq
-            linear[i] -= factor.diagonal[i] * dq
+            linear[i] -= diagonal[i] * dq
     return max_iter + 1, relative
 
 
