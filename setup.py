@@ -54,6 +54,7 @@ setup(
         (f"share/{PACKAGE}/msg_defs/msg", sorted(glob("msg_defs/msg/*.msg"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
         (f"share/{PACKAGE}/layouts", sorted(glob("layouts/*"))),  # Foxglove / PlotJuggler layouts
+        (f"share/{PACKAGE}/docs", sorted(glob("docs/*.md"))),  # the model and its references
     ],
     install_requires=[
         "numpy",

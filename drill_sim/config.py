@@ -97,7 +97,7 @@ class Mud(_Model):
 
 
 class Contact(_Model):
-    """Pipe-borehole contact (eq 9) and wall friction (eq 10, read as MODEL-NOTES says)."""
+    """Pipe-borehole contact (eq 9) and wall friction (eq 10, read as docs/model.md §11-12 says)."""
 
     wall_stiffness: float = param(
         5e6, "N/m²", "k_im", "penalty stiffness of the wall per metre of pipe (force per penetration per length)", gt=0

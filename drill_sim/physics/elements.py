@@ -160,7 +160,7 @@ def gyroscopic_matrix(length: float, section: Section) -> np.ndarray:
     The spinning cross-section's angular momentum gives, for small rotations,
     ρI_d θ̈y + ρI_p Ω θ̇z = m_y and ρI_d θ̈z - ρI_p Ω θ̇y = m_z, so G couples
     θy-rows to θz-columns with +ρI_p ∫ψᵀψ and the reverse with its negative transpose. The
-    paper's eqs 5b-7 carry these as products θy·θ̇z etc.; MODEL-NOTES reads them this way.
+    paper's eqs 5b-7 carry these as products θy·θ̇z etc.; docs/model.md (§6, D3) reads them so.
     """
     phi = shear_parameter(length, section)
     # Rotation fields: θz = ψ·(v1, θz1, v2, θz2), θy = ψ·FLIP'·(w1, θy1, w2, θy2) with FLIP' = -FLIP.

@@ -1,4 +1,4 @@
-"""The exact stick-slip cycle of a torsional pendulum (MODEL-NOTES, "closed-form checks").
+"""The exact stick-slip cycle of a torsional pendulum (a closed-form check, docs/model.md §24).
 
 A short stiff pipe (torsional stiffness k = GI_p/L) turned at constant speed Ω at the top,
 carrying a large bit inertia J on Coulomb friction (static torque T_s, kinetic T_k). In slip,
