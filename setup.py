@@ -66,6 +66,7 @@ setup(
         "rosbags",
         "tqdm",
         "matplotlib",  # drill-sim analyze --plot/--report (Agg backend, no display)
+        "lasio",  # drill-sim bag export --las (pure Python)
         "ros-rclpy[fastrtps]",
         "ros-std-msgs",
         "ros-std-srvs",  # std_srvs/srv/Trigger (~/reset)

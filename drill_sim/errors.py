@@ -15,6 +15,10 @@ class ScheduleError(DrillSimError):
     """A command schedule that cannot be used."""
 
 
+class ExportError(DrillSimError):
+    """An export that cannot be written (an unwritable output path, a missing optional package)."""
+
+
 class CommandError(DrillSimError):
     """A command value (NaN, infinite, negative, beyond limits) that is refused."""
 

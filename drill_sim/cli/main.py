@@ -119,14 +119,18 @@ def build_parser() -> argparse.ArgumentParser:
     recover.add_argument("path", help="bag directory, its .mcap, or the --out path of the run")
     recover.add_argument("--keep-original", action="store_true", help="keep the cut file as *.mcap.truncated")
     recover.set_defaults(handler=_cmd_recover)
-    export = bag_sub.add_parser("export", help="write each topic of a recording as a CSV or Parquet file")
+    export = bag_sub.add_parser("export", help="write a recording as CSV or Parquet files (one per topic) or a LAS log")
     export.add_argument("path", help="bag directory or its .mcap")
     kind = export.add_mutually_exclusive_group(required=True)
     kind.add_argument("--csv", dest="format", action="store_const", const="csv", help="CSV files")
     kind.add_argument("--parquet", dest="format", action="store_const", const="parquet",
                       help="Parquet files (needs pyarrow: pip install 'drill_sim[export]')")
-    export.add_argument("--out", metavar="DIR", help="output directory (default <bag>-export beside the bag)")
-    export.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    kind.add_argument("--las", dest="format", action="store_const", const="las",
+                      help="one LAS 2.0 time log of the drilling channels (mnemonics in the README)")
+    export.add_argument("--out", metavar="PATH",
+                        help="output directory (default <bag>-export beside the bag); with --las a .las file "
+                             "or a directory (default <bag>.las beside the bag)")
+    export.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (CSV, Parquet)")
     export.set_defaults(handler=_cmd_export)
 
     analyze = sub.add_parser("analyze", help="stick-slip, drilling and lateral metrics of recordings (several: side by side)")
@@ -390,9 +394,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     bag = resolve_bag(args.path)
     directory = bag if bag.is_dir() else bag.parent
-    out = Path(args.out) if args.out else directory.with_name(directory.name + "-export")
+    default = directory.with_name(directory.name + (".las" if args.format == "las" else "-export"))
+    out = Path(args.out) if args.out else default
     files = export(bag, out, args.format, args.topics)
-    print(f"wrote {len(files)} files to {out}")
+    print(f"wrote {files[0]}" if args.format == "las" else f"wrote {len(files)} files to {out}")
     return 0
 
 

@@ -1,9 +1,12 @@
-"""``drill-sim bag export``: one CSV or Parquet file per topic, for notebooks.
+"""``drill-sim bag export``: one CSV or Parquet file per topic, for notebooks; or a LAS log.
 
-Each file has ``time`` [s] (the bag's log time) and one column per field; lateral station
-fields become ``radial_0 .. radial_<n-1>`` etc. The config topic is also written as
+Each CSV/Parquet file has ``time`` [s] (the bag's log time) and one column per field; lateral
+station fields become ``radial_0 .. radial_<n-1>`` etc. The config topic is also written as
 ``config.yaml``. Parquet needs ``pyarrow`` (``pip install drill_sim[export]``), imported only
-when asked for.
+when asked for. ``las`` writes one LAS 2.0 time log for drilling software
+(:mod:`drill_sim.playback.las`).
+
+An output that cannot be written is a one-line :class:`~drill_sim.errors.ExportError`.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from drill_sim.io.errors import BagError
+from drill_sim.errors import ExportError
 
 
 def _columns(series: Any) -> dict[str, np.ndarray]:
@@ -33,20 +36,40 @@ def _columns(series: Any) -> dict[str, np.ndarray]:
 
 def export(path: str | os.PathLike[str], out: str | os.PathLike[str], fmt: str = "csv",
            topics: Iterable[str] | None = None, progress: bool = False) -> list[Path]:
-    """Write the topics of the recording at ``path`` into directory ``out``; returns the files."""
-    if fmt not in ("csv", "parquet"):
+    """Write the topics of the recording at ``path`` into directory ``out``; returns the files.
+
+    ``fmt`` is ``csv``, ``parquet`` or ``las`` (one log file: ``out`` may then name it,
+    ``*.las``; ``topics`` does not apply).
+    """
+    if fmt not in FORMATS:
         raise ValueError(fmt)
+    if fmt == "las":
+        if topics:
+            raise ExportError("--topics does not apply to --las (the log holds the drill/state channels)")
+        from drill_sim.playback.las import write_las
+
+        return [write_las(path, out)]
     pa = pq = None
     if fmt == "parquet":
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError:
-            raise BagError("--parquet needs pyarrow: pip install 'drill_sim[export]' (or use --csv)") from None
+            raise ExportError("--parquet needs pyarrow: pip install 'drill_sim[export]' (or use --csv)") from None
     from drill_sim.io.reader import read_bag
 
     series = read_bag(path, topics)
-    directory = Path(out)
+    try:
+        return _write_tables(series, Path(out), fmt, pa, pq)
+    except OSError as err:
+        where = err.filename or out
+        raise ExportError(f"{where}: cannot write the export ({err.strerror or err})") from None
+
+
+FORMATS = ("csv", "parquet", "las")
+
+
+def _write_tables(series: dict[str, Any], directory: Path, fmt: str, pa: Any, pq: Any) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for name, s in sorted(series.items()):
