@@ -1,12 +1,15 @@
-"""Slow: ``colcon build`` of a ROS 2 workspace holding drill_sim and drill_sim_msgs.
+"""Slow: the README's colcon build, ``scripts/colcon_build.sh VENV``, from a copy of the checkout.
 
-The workspace is laid in tmp_path: ``src/drill_sim`` is a copy of this checkout's sources
-(without msg_defs' package files, so drill_sim_msgs is found once), ``src/drill_sim_msgs`` a
-copy of ``msg_defs``. The ROS 2 underlay is the venv running the test (PyPI wheels), so this
-exercises the ament_cmake path of msg_defs/CMakeLists.txt and the ament_python install of
-drill_sim. Needs colcon (``pip install colcon-common-extensions``) and the build dependencies
-that scripts/install_msgs.sh installs; without them it skips on a developer's machine and
-fails under CI. Takes about 1.5 minutes on 2 cores.
+The checkout is copied into tmp_path and built there exactly as the README says:
+``scripts/colcon_build.sh VENV``, which runs ``colcon build --paths . msg_defs`` in the
+repository root with AMENT_PREFIX_PATH/CMAKE_PREFIX_PATH pointing at the venv. The test's
+environment has no AMENT_PREFIX_PATH, CMAKE_PREFIX_PATH, COLCON_* or ROS_* variables (as in a
+fresh shell with only the venv), so the build works only if the script sets them. The ROS 2
+underlay is the venv running the test (PyPI wheels): this exercises the ament_cmake path of
+msg_defs/CMakeLists.txt and the ament_python install of drill_sim. Needs colcon (``pip install
+colcon-common-extensions``) and the build dependencies that scripts/install_msgs.sh installs;
+without them it skips on a developer's machine and fails under CI. Takes about 1.5 minutes on
+2 cores (3 when the machine is busy).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -25,9 +29,11 @@ REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 COLCON = VENV / "bin" / "colcon"
 
-# Top-level entries of the checkout that are not part of the drill_sim package sources.
-_SKIP_TOP = {".venv", ".git", ".ci", ".pytest_cache", "build", "install", "log", "runs", "test",
-             "scripts"}
+SCRIPT = Path("scripts") / "colcon_build.sh"
+STARTUP_S = 300.0  # longest wait for the installed sim_node to start the rig
+
+# Top-level entries of the checkout that a build does not need (or that an earlier build left).
+_SKIP_TOP = {".venv", ".git", ".ci", ".pytest_cache", "build", "install", "log", "runs", "test"}
 
 
 def _missing() -> str | None:
@@ -43,9 +49,30 @@ def _ignore(directory: str, names: list[str]) -> set[str]:
     skipped = {n for n in names if n == "__pycache__" or n.endswith(".egg-info")}
     if here == REPO:
         skipped |= _SKIP_TOP & set(names)
-    elif here == REPO / "msg_defs":  # drill_sim's setup.py needs msg_defs/msg only
-        skipped |= {n for n in names if n != "msg"}
+    elif here == REPO / "msg_defs":
+        skipped |= {"build"} & set(names)  # a pip build's leftovers
     return skipped
+
+
+def _clean_env(tmp_path: Path) -> dict[str, str]:
+    """The caller's environment without anything ROS, colcon or CMake prefixes would read."""
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("COLCON", "AMENT_", "ROS_")) and k not in ("PYTHONPATH", "CMAKE_PREFIX_PATH")}
+    env.update(COLCON_HOME=str(tmp_path / "colcon_home"), PYTHONDONTWRITEBYTECODE="1")  # no user defaults/mixins
+    return env
+
+
+def test_colcon_script_refuses_a_venv_without_colcon(tmp_path: Path):
+    fake = tmp_path / "venv"
+    (fake / "bin").mkdir(parents=True)
+    (fake / "bin" / "python").symlink_to(sys.executable)
+    proc = subprocess.run(["bash", str(REPO / SCRIPT), str(fake)], env=_clean_env(tmp_path),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "no colcon in" in proc.stderr
+    proc = subprocess.run(["bash", str(REPO / SCRIPT), str(tmp_path / "missing")], env=_clean_env(tmp_path),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "no venv at" in proc.stderr
 
 
 def test_colcon_build_installs_both_packages(tmp_path: Path):
@@ -55,36 +82,19 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
             pytest.fail(why)
         pytest.skip(why)
 
-    src = tmp_path / "src"
-    shutil.copytree(REPO, src / "drill_sim", ignore=_ignore, symlinks=True)
-    shutil.copytree(REPO / "msg_defs", src / "drill_sim_msgs",
-                    ignore=shutil.ignore_patterns("build", "__pycache__"))
-
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(("COLCON", "AMENT_", "ROS_")) and k != "PYTHONPATH"}
-    env.update(
-        PATH=f"{VENV / 'bin'}{os.pathsep}{env.get('PATH', '')}",
-        VIRTUAL_ENV=str(VENV),
-        AMENT_PREFIX_PATH=str(VENV),
-        CMAKE_PREFIX_PATH=str(VENV),
-        COLCON_HOME=str(tmp_path / "colcon_home"),  # no user defaults/mixins
-        PYTHONDONTWRITEBYTECODE="1",
-    )
-    cmd = [
-        str(COLCON), "--log-base", "log", "build",
-        "--base-paths", "src",
-        "--event-handlers", "console_direct-", "summary+",
-        "--cmake-args", f"-DPython3_EXECUTABLE={VENV / 'bin' / 'python'}",
-        "-DCMAKE_BUILD_TYPE=Release", "-DBUILD_TESTING=OFF",
-    ]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    repo = tmp_path / "repo"
+    shutil.copytree(REPO, repo, ignore=_ignore, symlinks=True)
+    env = _clean_env(tmp_path)
+    assert not any(k.startswith("AMENT_") or k == "CMAKE_PREFIX_PATH" for k in env)
+    cmd = ["bash", str(repo / SCRIPT), str(VENV), "--event-handlers", "console_direct-", "summary+"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     if proc.returncode != 0:
         logs = "\n".join(f"--- {p}\n{p.read_text(errors='replace')[-4000:]}"
-                         for p in sorted((tmp_path / "log").glob("latest_build/*/stderr.log")))
-        pytest.fail(f"colcon build failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n"
+                         for p in sorted((repo / "log").glob("latest_build/*/stderr.log")))
+        pytest.fail(f"scripts/colcon_build.sh failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n"
                     f"{proc.stderr[-4000:]}\n{logs}")
 
-    install = tmp_path / "install"
+    install = repo / "install"
     sim_node = install / "drill_sim" / "lib" / "drill_sim" / "sim_node"
     assert sim_node.is_file(), sorted(str(p) for p in (install / "drill_sim").rglob("*"))[:50]
     assert os.access(sim_node, os.X_OK)
@@ -108,13 +118,23 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
         [str(sim_node), "--ros-args", "-p", "mode:=lockstep", "-p", "record:=none",
          "-p", "set:=['sections.0.length=200']"],
         cwd=tmp_path, env=run_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(node.stdout), daemon=True)
+    reader.start()
     try:
-        time.sleep(8.0)
-        assert node.poll() is None, node.communicate()[0][-3000:]
+        # the install's package is a fresh copy, so numba compiles every kernel first (20 s on an
+        # idle machine, far longer on a busy one): wait for the rig to start, not a fixed time
+        deadline = time.monotonic() + STARTUP_S
+        while not any("lockstep mode" in line for line in lines) and node.poll() is None:
+            assert time.monotonic() < deadline, f"sim_node not started after {STARTUP_S} s:\n{''.join(lines)[-3000:]}"
+            time.sleep(0.5)
+        assert node.poll() is None, "".join(lines)[-3000:]
         node.send_signal(signal.SIGTERM)
-        output = node.communicate(timeout=30)[0]
+        node.wait(timeout=60)
+        reader.join(timeout=10)
     finally:
         if node.poll() is None:
             node.kill()
+    output = "".join(lines)
     assert node.returncode == 0, output[-3000:]
     assert "lockstep mode" in output, output[-3000:]  # it got as far as starting the rig
