@@ -18,7 +18,7 @@ import math
 import os
 import re
 import unicodedata
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -151,7 +151,7 @@ def _well(las: Any, name: str, bag: Path, index: np.ndarray) -> None:
     import lasio
 
     mcap = bag if bag.is_file() else next(iter(sorted(bag.glob("*.mcap"))), bag)
-    recorded = datetime.fromtimestamp(mcap.stat().st_mtime, tz=timezone.utc)
+    recorded = datetime.fromtimestamp(mcap.stat().st_mtime, tz=UTC)
     try:
         version = metadata.version("drill_sim")
     except metadata.PackageNotFoundError:

@@ -15,6 +15,7 @@ import lasio
 import numpy as np
 import pytest
 import yaml
+from test_analysis_errors import _error, write_bag
 
 from drill_sim import config
 from drill_sim.cli.main import main
@@ -22,8 +23,6 @@ from drill_sim.io.reader import read_bag
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.outputs import BitRegime, LateralStations, Outputs
 from drill_sim.playback import las as las_export
-
-from test_analysis_errors import _error, write_bag
 
 README = Path(__file__).resolve().parents[2] / "README.md"
 

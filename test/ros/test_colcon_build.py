@@ -66,12 +66,12 @@ def test_colcon_script_refuses_a_venv_without_colcon(tmp_path: Path):
     fake = tmp_path / "venv"
     (fake / "bin").mkdir(parents=True)
     (fake / "bin" / "python").symlink_to(sys.executable)
-    proc = subprocess.run(["bash", str(REPO / SCRIPT), str(fake)], env=_clean_env(tmp_path),
+    proc = subprocess.run(["bash", str(REPO / SCRIPT), str(fake)], env=_clean_env(tmp_path), check=False,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "no colcon in" in proc.stderr
     proc = subprocess.run(["bash", str(REPO / SCRIPT), str(tmp_path / "missing")], env=_clean_env(tmp_path),
-                          capture_output=True, text=True, timeout=60)
+                          check=False, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no venv at" in proc.stderr
 
 
@@ -87,7 +87,7 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
     env = _clean_env(tmp_path)
     assert not any(k.startswith("AMENT_") or k == "CMAKE_PREFIX_PATH" for k in env)
     cmd = ["bash", str(repo / SCRIPT), str(VENV), "--event-handlers", "console_direct-", "summary+"]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, check=False, capture_output=True, text=True, timeout=900)
     if proc.returncode != 0:
         logs = "\n".join(f"--- {p}\n{p.read_text(errors='replace')[-4000:]}"
                          for p in sorted((repo / "log").glob("latest_build/*/stderr.log")))
