@@ -4,7 +4,7 @@
 :class:`DrillstringModel` of plain numpy arrays. Nothing here changes during a run; the time
 stepper reads these arrays and owns the state.
 
-Modelling choices made here, where the paper is silent or garbled (see MODEL-NOTES):
+Modelling choices made here, where the paper is silent or garbled (docs/model.md §22 lists them all):
 
 * **Mesh.** Nodes at every section boundary and every stabiliser; between them, equal
   elements no longer than ``mesh.max_element_length``.

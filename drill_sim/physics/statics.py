@@ -1,7 +1,6 @@
 """Static equilibrium: the string resting on the low side of the hole under gravity, preloaded.
 
-Every run starts from here, not from a straight weightless string (MODEL-NOTES, "Initial
-state"). The wall friction is taken as unloaded at rest (the string was just laid down), which
+Every run starts from here, not from a straight weightless string (docs/model.md §17). The wall friction is taken as unloaded at rest (the string was just laid down), which
 leaves the problem determinate; friction builds up from the first step. Torsion is unloaded.
 
 Axial support: with the bit on bottom (``bit.initial_standoff == 0``) the bit is held by the
