@@ -83,8 +83,18 @@ class Mesh(_Model):
     max_element_length: float = param(10.0, "m", "l_max", "longest finite element allowed", gt=0)
 
 
+class Rheology(str, Enum):
+    """Shear law of the mud for the viscous torque and drag on the moving pipe (docs/model.md §8)."""
+
+    NONE = "none"  # no viscous torque or drag of the mud on the pipe's own motion
+    NEWTONIAN = "newtonian"  # τ = μ γ̇, μ = mud.plastic_viscosity
+    BINGHAM = "bingham"  # τ = τ_y + μ_p γ̇ where it flows (drillers' PV and YP)
+    POWER_LAW = "power_law"  # τ = K γ̇ⁿ
+
+
 class Mud(_Model):
-    """Drilling fluid: buoyancy, added mass, damping and axial drag (paper eqs 17-25)."""
+    """Drilling fluid: buoyancy, added mass, damping and axial drag (paper eqs 17-25), and the
+    viscous torque and drag of the mud on the rotating, sliding pipe (annular Couette flow)."""
 
     density: float = param(1200.0, "kg/m³", "ρ_f", "mud density", ge=0)
     flow_rate: float = param(0.02, "m³/s", "Q", "circulation rate (pipe bore down, annulus up)", ge=0)
@@ -93,6 +103,20 @@ class Mud(_Model):
     )
     lateral_damping: float = param(
         200.0, "N·s/m²", "c_f", "viscous lateral damping of the mud per metre of pipe (eq 23's k)", ge=0
+    )
+    rheology: Rheology = param(
+        Rheology.NONE, "-", "-", "shear law for the viscous torque and axial drag on the moving pipe: none, newtonian, "
+        "bingham (plastic_viscosity, yield_point) or power_law (consistency, flow_index)"
+    )
+    plastic_viscosity: float = param(
+        0.02, "Pa·s", "μ_p", "plastic viscosity PV (Bingham), or the viscosity μ (Newtonian); 20 cP", ge=0
+    )
+    yield_point: float = param(7.0, "Pa", "τ_y", "yield point YP (Bingham); 7 Pa ≈ 15 lbf/100 ft²", ge=0)
+    consistency: float = param(0.5, "Pa·sⁿ", "K", "consistency index K (power law)", ge=0)
+    flow_index: float = param(0.6, "-", "n", "flow behaviour index n (power law; < 1 shear-thinning)", gt=0, le=2)
+    yield_speed: float = param(
+        0.05, "rad/s", "Ω_y", "regularisation of the yield stress's static torque (Bingham): the torque ramps "
+        "linearly to the yield value over |Ω| < Ω_y", gt=0
     )
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from drill_sim.linalg._kernels import block_matvec_add
 from drill_sim.physics.bundles import (
     B_DOC, B_PRE_SLOPE, B_REGIME, B_ROCK, B_STUCK, B_TOB, B_TORQUE, B_WOB, BIT_RGD, C_HOOK, C_MODE, C_SPEED, C_TORQUE,
-    D_INTEGRAL, D_MOTOR, HIST_COUNT, HIST_START, MODE_SPEED,
+    D_INTEGRAL, D_MOTOR, HIST_COUNT, HIST_START, MODE_SPEED, MUD_BINGHAM, MUD_NEWTONIAN, MUD_NONE, MUD_POWER_LAW,
 )
 from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, U, V, W
 
@@ -328,6 +328,115 @@ def drive_forces(v, dt, params, cmd, committed, trial):
     trial.g[U] -= drive.vertical_weight - cmd[C_HOOK]
 
 
+# ===========================================================================================
+# Viscous mud torque and drag on the moving pipe (annular Couette flow)
+
+
+@numba.njit(**NB)
+def _bingham_torque(speed, radius, hole, mu_p, tau_y):
+    """Torque per metre t [N·m/m] and dt/dΩ of a Bingham fluid sheared by a pipe turning at ``speed`` ≥ 0.
+
+    Concentric Couette flow (Bird, Stewart & Lightfoot, ex. 3.6; Buckingham-Reiner for the
+    rotational case): τ(r) = t/(2π r²) and τ = τ_y + μ_p γ̇ where τ > τ_y. While the yield
+    radius r_y = R sqrt(x) lies inside the hole, x = t/(2π τ_y R²) solves
+    x - 1 - ln x = 2 μ_p Ω / τ_y; beyond it the whole gap flows and
+    t = 4π(μ_p Ω + τ_y ln(R_h/R)) / (R⁻² - R_h⁻²).
+    """
+    if tau_y == 0.0:
+        c = 4.0 * math.pi * mu_p * radius * radius * hole * hole / (hole * hole - radius * radius)
+        return c * speed, c
+    full_x = (hole / radius) ** 2
+    target = 2.0 * mu_p * speed / tau_y
+    if target >= full_x - 1.0 - math.log(full_x):  # the whole annulus is sheared
+        c = 4.0 * math.pi / (radius ** -2 - hole ** -2)
+        return c * (mu_p * speed + tau_y * math.log(hole / radius)), c * mu_p
+    x = 1.0 + target + math.sqrt(2.0 * target)  # above the root of x - 1 - ln x = target
+    for _ in range(50):  # Newton on a convex function from above: monotone convergence
+        step = (x - 1.0 - math.log(x) - target) / (1.0 - 1.0 / x)
+        x -= step
+        if abs(step) < 1e-14 * x:
+            break
+    scale = 2.0 * math.pi * tau_y * radius * radius
+    slope = scale * (2.0 * mu_p / tau_y) / max(1.0 - 1.0 / x, 1e-300)
+    return scale * x, slope
+
+
+@numba.njit(**NB)
+def couette_torque(omega, radius, hole, mud):
+    """Viscous torque per metre t(Ω) [N·m/m] of the mud on a pipe of radius R turning at Ω in a hole of radius R_h.
+
+    Returns (t, dt/dΩ); t has the sign of Ω (it resists the spin). Exact concentric Couette
+    solutions: Newtonian t = 4π μ Ω R² R_h² / (R_h² - R²); power law τ = K γ̇ⁿ,
+    t = 2π K [2Ω / (n (R^(-2/n) - R_h^(-2/n)))]ⁿ; Bingham (:func:`_bingham_torque`). The
+    yield stress makes t(0⁺) = 2π τ_y R² set-valued at rest, and the power law's slope is
+    infinite there for n < 1: both are regularised by a linear ramp over |Ω| < Ω_y
+    (``mud.yield_speed``), the same device as the stick springs of friction.
+    """
+    speed = abs(omega)
+    sign = 1.0 if omega >= 0.0 else -1.0
+    if mud.rheology == MUD_NEWTONIAN:
+        c = 4.0 * math.pi * mud.plastic_viscosity * radius * radius * hole * hole / (hole * hole - radius * radius)
+        return c * omega, c
+    ramp = speed < mud.yield_speed
+    at = mud.yield_speed if ramp else speed
+    if mud.rheology == MUD_BINGHAM:
+        torque, slope = _bingham_torque(at, radius, hole, mud.plastic_viscosity, mud.yield_point)
+    else:  # MUD_POWER_LAW
+        n = mud.flow_index
+        gap = radius ** (-2.0 / n) - hole ** (-2.0 / n)
+        torque = 2.0 * math.pi * mud.consistency * (2.0 * at / (n * gap)) ** n
+        slope = n * torque / at
+    if ramp:
+        return sign * torque * speed / mud.yield_speed, torque / mud.yield_speed
+    return sign * torque, slope
+
+
+@numba.njit(**NB)
+def couette_drag_coefficient(omega, radius, hole, mud):
+    """Axial drag per metre and per m/s of pipe velocity, c_a [N·s/m²], of the mud in the annulus.
+
+    Axial annular Couette flow of a Newtonian fluid: F = 2π μ u̇ / ln(R_h/R) per metre (exact).
+    For the non-Newtonian laws μ is the apparent viscosity τ_w/γ̇_w at the pipe wall of the
+    rotational flow at Ω (the rotation dominates the shear of a turning string; at rest the
+    plastic viscosity, resp. the power law at Ω_y) — an approximation, stated in docs/model.md.
+    """
+    if mud.rheology == MUD_NEWTONIAN or mud.rheology == MUD_BINGHAM:
+        viscosity = mud.plastic_viscosity
+    else:
+        n = mud.flow_index
+        speed = max(abs(omega), mud.yield_speed)
+        gap = radius ** (-2.0 / n) - hole ** (-2.0 / n)
+        wall_rate = 2.0 * speed / (n * gap) * radius ** (-2.0 / n)  # γ̇ at r = R
+        viscosity = mud.consistency * wall_rate ** (n - 1.0)
+    return 2.0 * math.pi * viscosity / math.log(hole / radius)
+
+
+@numba.njit(**NB)
+def mud_forces(v, string, mud, g):
+    """Viscous mud torque on θx and axial drag on u of every node: t(Ω_i) L_i and c_a u̇_i L_i."""
+    if mud.rheology == MUD_NONE:
+        return
+    radii, lengths, hole = string.pipe_radius, string.tributary, string.hole_radius
+    for i in range(radii.size):
+        o = N_DOF * i
+        torque, _ = couette_torque(v[o + TX], radii[i], hole, mud)
+        g[o + TX] += torque * lengths[i]
+        g[o + U] += couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * v[o + U] * lengths[i]
+
+
+@numba.njit(**NB)
+def mud_tangent(v, c1, scale, string, mud, out):
+    """What the mud adds to the tangent diagonal: (1+α) c₁ (dt/dΩ, c_a) L_i on θx and u."""
+    if mud.rheology == MUD_NONE:
+        return
+    radii, lengths, hole = string.pipe_radius, string.tributary, string.hole_radius
+    for i in range(radii.size):
+        o = N_DOF * i
+        _, slope = couette_torque(v[o + TX], radii[i], hole, mud)
+        out[o + TX] += scale * c1 * slope * lengths[i]
+        out[o + U] += scale * c1 * couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * lengths[i]
+
+
 @numba.njit(**NB)
 def nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial):
     """trial.g = f_nl(q, v) - f_ext: every force but inertia and the linear K q + C v.
@@ -342,6 +451,7 @@ def nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial):
     wall_forces(q, v, string, params.contact, committed, trial)
     bit_forces(q, v, string, params, committed, surface, trial)
     drive_forces(v, dt, params, cmd, committed, trial)
+    mud_forces(v, string, params.mud, g)
 
 
 @numba.njit(**NB)
@@ -361,7 +471,7 @@ def net_force(q, v, dt, matrices, string, params, cmd, committed, surface, trial
 
 @numba.njit(**NB)
 def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
-    """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive).
+    """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive, mud).
 
     Contact: the diagonal of k n nᵀ + (F_n/r)(I - n nᵀ) [N/m] (normal spring; the hoop stiffness
     of a pipe moved along the round wall). Stick springs and their damping only where the contact
@@ -402,3 +512,4 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     if cmd[C_MODE] == MODE_SPEED:
         # T = K_p e + K_i (z + dt e), e = ω_cmd - ω₁, ∂ω₁/∂q₁ = c₁
         out[TX] += scale * (params.drive.kp + params.drive.ki * dt) * c1
+    mud_tangent(state.v, c1, scale, string, params.mud, out)

@@ -21,13 +21,21 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drill_sim.config import BitLaw, Config
+from drill_sim.config import BitLaw, Config, Rheology
 from drill_sim.physics.dofs import N_DOF, TX, U
 from drill_sim.physics.model import DrillstringModel
 
 # --- closed choices of the bit law (BitParameters.law) ---------------------------------------
 BIT_RGD = 0  # Richard-Germay-Detournay: cutting + wear flats, delayed depth of cut
 BIT_VW = 1  # velocity-weakening friction on a rock face of finite stiffness
+
+# --- closed choices of the mud's shear law (MudParameters.rheology) ---------------------------
+MUD_NONE = 0
+MUD_NEWTONIAN = 1
+MUD_BINGHAM = 2
+MUD_POWER_LAW = 3
+_RHEOLOGY = {Rheology.NONE: MUD_NONE, Rheology.NEWTONIAN: MUD_NEWTONIAN, Rheology.BINGHAM: MUD_BINGHAM,
+             Rheology.POWER_LAW: MUD_POWER_LAW}
 
 # --- commands in force during a step (float64 vector) ---------------------------------------
 C_SPEED = 0  # ω_cmd, the drive's speed setpoint [rad/s]
@@ -79,6 +87,9 @@ class StringArrays(NamedTuple):
     constant_force: np.ndarray  # f_ext: gravity and flow drag per DOF [N, N·m]
     fixed: np.ndarray  # bool per DOF: Dirichlet, held at 0
     bit_dof: int  # index of the bit node's u; its θx is bit_dof + TX
+    pipe_radius: np.ndarray  # R_p, pipe outer radius around each node for the mud's Couette flow [m]
+    tributary: np.ndarray  # L_i, length of string each node stands for [m]
+    hole_radius: float  # R_h [m]
 
 
 class ContactParameters(NamedTuple):
@@ -131,6 +142,17 @@ class WeakeningParameters(NamedTuple):
     drillability: float  # advance of the rock face per revolution and newton [m/(N·rev)]
 
 
+class MudParameters(NamedTuple):
+    """Viscous torque and drag of the mud on the moving pipe (config ``mud.*``; docs/model.md §8)."""
+
+    rheology: int  # MUD_NONE, MUD_NEWTONIAN, MUD_BINGHAM or MUD_POWER_LAW
+    plastic_viscosity: float  # μ_p (Bingham) or μ (Newtonian) [Pa·s]
+    yield_point: float  # τ_y [Pa]
+    consistency: float  # K [Pa·sⁿ]
+    flow_index: float  # n [-]
+    yield_speed: float  # Ω_y, below which the yield/power-law torque ramps linearly to zero [rad/s]
+
+
 class Parameters(NamedTuple):
     """Every named scalar parameter a kernel reads."""
 
@@ -139,6 +161,7 @@ class Parameters(NamedTuple):
     bit: BitParameters
     rock: RockParameters
     weakening: WeakeningParameters
+    mud: MudParameters
 
 
 class StepState(NamedTuple):
@@ -173,6 +196,8 @@ def string_arrays(model: DrillstringModel) -> StringArrays:
         wall_stiffness=model.node_wall_stiffness, wall_damping=model.node_wall_damping,
         stick_stiffness=model.node_stick_stiffness, stick_damping=model.node_stick_damping,
         constant_force=model.constant_force, fixed=model.fixed, bit_dof=model.bit_node * N_DOF + U,
+        pipe_radius=model.node_pipe_radius, tributary=model.node_tributary,
+        hole_radius=0.5 * model.config.well.hole_diameter,
     )
 
 
@@ -201,6 +226,9 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
         weakening=WeakeningParameters(mu_s=vw.static_friction, mu_k=vw.kinetic_friction,
                                       stribeck_speed=vw.stribeck_speed, rock_stiffness=vw.rock_stiffness,
                                       drillability=vw.drillability),
+        mud=MudParameters(rheology=_RHEOLOGY[config.mud.rheology], plastic_viscosity=config.mud.plastic_viscosity,
+                          yield_point=config.mud.yield_point, consistency=config.mud.consistency,
+                          flow_index=config.mud.flow_index, yield_speed=config.mud.yield_speed),
     )
 
 
@@ -226,7 +254,7 @@ def new_commands() -> np.ndarray:
 
 
 __all__ = [
-    "BIT_RGD", "BIT_VW", "BitParameters", "ContactParameters", "DriveParameters", "Parameters", "RockParameters",
+    "BIT_RGD", "BIT_VW", "BitParameters", "ContactParameters", "DriveParameters", "MudParameters", "Parameters", "RockParameters",
     "RockSurface", "StepState", "StringArrays", "WeakeningParameters", "copy_state", "new_commands",
     "new_rock_surface", "new_step_state", "parameters", "string_arrays",
 ]

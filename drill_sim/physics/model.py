@@ -72,6 +72,7 @@ class DrillstringModel:
     node_tributary: np.ndarray  # [m]
     node_clearance: np.ndarray  # radial clearance δ [m]
     node_contact_radius: np.ndarray  # R_c [m]
+    node_pipe_radius: np.ndarray  # outer radius of the pipe around the node, tributary-weighted [m] (mud Couette flow)
     node_buoyed_weight: np.ndarray  # w_b·tributary length [N]
     node_wall_stiffness: np.ndarray  # k_im·L_i [N/m]
     node_wall_damping: np.ndarray  # c_im·L_i [N·s/m]
@@ -170,6 +171,14 @@ def _fluid(config: Config, section: Section) -> dict[str, float]:
     }
 
 
+def _node_pipe_radius(od: np.ndarray, lengths: np.ndarray, tributary: np.ndarray) -> np.ndarray:
+    """Outer radius seen by the mud around each node: the adjacent half elements' radii, length-weighted."""
+    weighted = np.zeros(tributary.size)
+    weighted[:-1] += 0.25 * od * lengths
+    weighted[1:] += 0.25 * od * lengths
+    return weighted / tributary
+
+
 def build_model(config: Config) -> DrillstringModel:
     """Mesh the string and assemble everything the time stepper needs."""
     sections = tuple(
@@ -262,6 +271,7 @@ def build_model(config: Config) -> DrillstringModel:
         node_tributary=tributary,
         node_clearance=0.5 * (config.well.hole_diameter - contact_diameter),
         node_contact_radius=0.5 * contact_diameter,
+        node_pipe_radius=_node_pipe_radius(od, lengths, tributary),
         node_buoyed_weight=node_weight,
         node_wall_stiffness=contact.wall_stiffness * tributary,
         node_wall_damping=contact.wall_damping * tributary,
