@@ -202,7 +202,8 @@ class Simulator:
         # g at rest, with the equilibrium's contact and bit state: the HHT history term
         trial = self._net_force(state)
         state.g[:] = trial.g
-        state.bit[:] = trial.bit
+        for field in (pb.B_TORQUE, pb.B_REGIME, pb.B_WOB, pb.B_TOB, pb.B_DOC):  # what the bit law computes;
+            state.bit[field] = trial.bit[field]  # the rock state (pre-history slope, rock face) is the set-up's
         state.bit[pb.B_STUCK] = 1.0
         state.normal[:] = trial.normal
         state.a[:] = self._rest_acceleration(state)
