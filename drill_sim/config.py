@@ -166,6 +166,14 @@ class TopDrive(_Model):
         950e3, "N", "HL_0", "hook load at t = 0 (sets the initial WOB: W_v - HL_0 plus flow drag)", ge=0
     )
     hook_load_rate: float = param(50e3, "N/s", "dHL/dt", "rate limit of the hook load following its command", gt=0)
+    initial_wob: float | None = param(
+        None, "N", "W_0", "WOB set-point at t = 0: the autodriller holds it by moving the hook load (initial_hook_load "
+        "is then derived); unset: the hook load is commanded", ge=0
+    )
+    autodriller_gain: float = param(
+        0.5, "1/s", "K_ad", "integral gain of the autodriller's WOB loop, dHL/dt = K_ad (WOB - WOB_cmd), limited by "
+        "hook_load_rate", gt=0
+    )
 
 
 class BitLaw(str, Enum):

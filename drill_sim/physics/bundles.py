@@ -43,7 +43,8 @@ C_TORQUE = 1  # motor torque command [N·m]
 C_HOOK = 2  # hook load applied this step, after the rate limit [N]
 C_MODE = 3  # drive mode: 0 speed loop, 1 torque command
 C_HOOK_TARGET = 4  # hook load setpoint the applied hook load moves toward [N]
-C_COUNT = 5
+C_WOB_TARGET = 5  # WOB set-point of the autodriller [N]; NaN: off (the hook load is commanded)
+C_COUNT = 6
 MODE_SPEED = 0.0
 MODE_TORQUE = 1.0
 
@@ -107,6 +108,7 @@ class DriveParameters(NamedTuple):
     max_torque: float  # motor torque limit T_max [N·m]
     hook_load_rate: float  # slew rate of the applied hook load [N/s]
     vertical_weight: float  # buoyed weight of the lumped vertical string W_v [N]
+    autodriller_gain: float  # K_ad of dHL/dt = K_ad (WOB - WOB_cmd) [1/s]
 
 
 class BitParameters(NamedTuple):
@@ -213,7 +215,8 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
     return Parameters(
         contact=ContactParameters(mu_s=c.static_friction, mu_k=c.kinetic_friction),
         drive=DriveParameters(kp=td.speed_kp, ki=td.speed_ki, max_torque=td.max_torque,
-                              hook_load_rate=td.hook_load_rate, vertical_weight=model.vertical_weight),
+                              hook_load_rate=td.hook_load_rate, vertical_weight=model.vertical_weight,
+                              autodriller_gain=td.autodriller_gain),
         bit=BitParameters(
             law=BIT_VW if bit.law is BitLaw.VELOCITY_WEAKENING else BIT_RGD, blades=float(bit.blades),
             radius=bit.radius, stick_stiffness=bit.stick_stiffness,
@@ -250,7 +253,9 @@ def new_rock_surface(size: int = SURFACE_SAMPLES) -> RockSurface:
 
 
 def new_commands() -> np.ndarray:
-    return np.zeros(C_COUNT)
+    commands = np.zeros(C_COUNT)
+    commands[C_WOB_TARGET] = np.nan
+    return commands
 
 
 __all__ = [

@@ -27,7 +27,7 @@ import scipy.sparse.linalg
 from drill_sim.config import BitLaw, Config
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics import bundles
-from drill_sim.physics.statics import solve_static
+from drill_sim.physics.statics import start_equilibrium
 from drill_sim.linalg import banded
 
 
@@ -66,7 +66,7 @@ def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = Modal
     config = model.config
     params = bundles.parameters(config, model)
     on_bottom = config.bit.initial_standoff == 0.0
-    eq = solve_static(model, params, config.top_drive.initial_hook_load, on_bottom)
+    eq = start_equilibrium(model, params)
     stiffness = model.stiffness + model.geometric_stiffness(eq.axial_force)
     if boundary.wall_contact:
         for node in np.flatnonzero(eq.normal_force > 0):

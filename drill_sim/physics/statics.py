@@ -82,6 +82,26 @@ def solve_static(
     return Equilibrium(q, wob, hook, scratch.trial.axial_force.copy(), scratch.trial.normal.copy(), iteration)
 
 
+def start_equilibrium(model: DrillstringModel, params: pb.Parameters) -> Equilibrium:
+    """The equilibrium a run of ``model.config`` starts from.
+
+    With ``top_drive.initial_wob`` set, the hook load is the one that gives that WOB: on bottom
+    and without friction the rock's reaction balances W_v - HL and the flow drag exactly, so
+    the WOB is linear in the hook load with slope -1 and one solve at the configured hook load
+    gives it.
+    """
+    td, bit = model.config.top_drive, model.config.bit
+    on_bottom = bit.initial_standoff == 0.0
+    eq = solve_static(model, params, td.initial_hook_load, on_bottom)
+    if td.initial_wob is None or not on_bottom:
+        return eq
+    hook = eq.hook_load + eq.wob - td.initial_wob
+    if hook < 0.0:
+        raise StaticsError(f"top_drive.initial_wob {td.initial_wob:g} N exceeds what the string can push "
+                           f"({eq.wob + eq.hook_load:g} N at zero hook load)")
+    return solve_static(model, params, hook, on_bottom)
+
+
 def _failure(model: DrillstringModel, params: pb.Parameters, hook_load: float, on_bottom: bool, iterations: int,
              residual: float) -> str:
     """Why statics failed, in one line: buckling under the nominal axial load if that explains it."""

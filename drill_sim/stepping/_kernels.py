@@ -16,7 +16,7 @@ import numpy as np
 
 from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factorise_with_diagonal
 from drill_sim.physics._kernels import nonlinear_force, surface_at, surface_push, tangent_diagonal
-from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET
+from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
 from drill_sim.physics.dofs import TX
 
 NB = dict(cache=True, nogil=True, fastmath=False)
@@ -147,12 +147,19 @@ def renew_factor(scheme, factor, string, params, cmd, state):
 
 
 @numba.njit(**NB)
-def apply_hook_rate_limit(scheme, params, cmd):
+def apply_hook_rate_limit(scheme, params, cmd, state):
     """Move the applied hook load toward its setpoint by at most the hoist's slew rate × Δt.
 
-    Returns the hook load before the move (for a step that has to be undone).
+    With a WOB set-point (the autodriller, as drillers run it), the setpoint itself integrates
+    the WOB error first: HL* ← HL + K_ad Δt (WOB - WOB_cmd), HL* ≥ 0 — a heavy bit is lifted,
+    a light one lowered, off bottom the string is lowered until it tags. Returns the hook load
+    before the move (for a step that has to be undone).
     """
     hook = cmd[C_HOOK]
+    wob_target = cmd[C_WOB_TARGET]
+    if wob_target == wob_target:  # not NaN: autodriller on
+        error = state.bit[B_WOB] - wob_target
+        cmd[C_HOOK_TARGET] = max(0.0, hook + params.drive.autodriller_gain * scheme.dt * error)
     step = params.drive.hook_load_rate * scheme.dt
     cmd[C_HOOK] = hook + min(max(cmd[C_HOOK_TARGET] - hook, -step), step)
     return hook
@@ -204,7 +211,7 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
     definite, ``counters[1]`` is set and the batch ends after the step that was committed.
     """
     for k in range(n_steps):
-        hook = apply_hook_rate_limit(scheme, params, cmd)
+        hook = apply_hook_rate_limit(scheme, params, cmd, state)
         iterations, _ = hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface, trial, work)
         if iterations > max_iter:
             cmd[C_HOOK] = hook

@@ -31,7 +31,7 @@ from drill_sim.physics import _kernels as physics_kernels
 from drill_sim.physics import buckling
 from drill_sim.physics.dofs import N_DOF, TX, U, V, W
 from drill_sim.physics.model import DrillstringModel, build_model
-from drill_sim.physics.statics import Equilibrium, solve_static
+from drill_sim.physics.statics import Equilibrium, start_equilibrium
 from drill_sim.stepping import _kernels as kern
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
@@ -123,8 +123,9 @@ class Commands(NamedTuple):
     mode: DriveMode
     speed: float  # ω_cmd [rad/s] (used in speed mode)
     torque: float  # motor torque command [N·m] (used in torque mode)
-    hook_load_cmd: float  # hook load setpoint [N]
+    hook_load_cmd: float  # hook load setpoint [N] (the autodriller's, while it is on)
     hook_load: float  # hook load applied, after the rate limit [N]
+    wob_cmd: float  # autodriller WOB set-point [N]; NaN while the hook load is commanded
 
 
 class Simulator:
@@ -168,8 +169,7 @@ class Simulator:
     # ------------------------------------------------------------------ set-up
 
     def _equilibrium(self) -> Equilibrium:
-        on_bottom = self.config.bit.initial_standoff == 0.0
-        return solve_static(self.model, self.params, self.config.top_drive.initial_hook_load, on_bottom)
+        return start_equilibrium(self.model, self.params)
 
     def _initial_state(self, eq: Equilibrium) -> SimState:
         model, config = self.model, self.config
@@ -194,6 +194,8 @@ class Simulator:
         commands[pb.C_SPEED] = config.top_drive.initial_speed_cmd
         commands[pb.C_HOOK] = commands[pb.C_HOOK_TARGET] = eq.hook_load
         commands[pb.C_MODE] = pb.MODE_SPEED if config.top_drive.mode is DriveMode.SPEED else pb.MODE_TORQUE
+        if config.top_drive.initial_wob is not None:
+            commands[pb.C_WOB_TARGET] = config.top_drive.initial_wob
         state = SimState(
             time=0.0, q=eq.q.copy(), v=zeros.v, a=zeros.a, g=zeros.g, wall_force=zeros.wall_force,
             wall_stuck=np.ones(model.n_nodes, dtype=np.int8), normal=eq.normal_force.copy(),
@@ -275,8 +277,20 @@ class Simulator:
         self.state.commands[pb.C_MODE] = pb.MODE_TORQUE
 
     def set_hook_load_command(self, hook_load: float) -> None:
-        """Hook load setpoint [N]; the applied hook load follows it at ``top_drive.hook_load_rate``."""
+        """Hook load setpoint [N]; the applied hook load follows it at ``top_drive.hook_load_rate``.
+
+        Switches the autodriller off (the hook load is commanded).
+        """
         self.state.commands[pb.C_HOOK_TARGET] = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
+        self.state.commands[pb.C_WOB_TARGET] = math.nan
+
+    def set_wob_command(self, wob: float) -> None:
+        """WOB set-point [N] for the autodriller, which moves the hook load to hold it.
+
+        dHL/dt = K_ad (WOB - WOB_cmd) (``top_drive.autodriller_gain``), within the hoist's rate
+        ``top_drive.hook_load_rate`` and HL ≥ 0; a hook-load command switches it off again.
+        """
+        self.state.commands[pb.C_WOB_TARGET] = _checked("wob_cmd", wob, 0.0, math.inf)
 
     @property
     def time(self) -> float:
@@ -287,7 +301,7 @@ class Simulator:
         c = self.state.commands
         mode = DriveMode.TORQUE if c[pb.C_MODE] == pb.MODE_TORQUE else DriveMode.SPEED
         return Commands(mode, float(c[pb.C_SPEED]), float(c[pb.C_TORQUE]), float(c[pb.C_HOOK_TARGET]),
-                        float(c[pb.C_HOOK]))
+                        float(c[pb.C_HOOK]), float(c[pb.C_WOB_TARGET]))
 
     def impose(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
         """Replace displacements and/or velocities (node-major DOF vectors) and restart from them.
@@ -364,7 +378,7 @@ class Simulator:
         level = self._level(depth)
         if level.rows is None:
             self._factorise(level, s.kernel_state, s.commands)
-        hook = kern.apply_hook_rate_limit(level.scheme, self.params, s.commands)
+        hook = kern.apply_hook_rate_limit(level.scheme, self.params, s.commands, s.kernel_state)
         iterations, residual = self._attempt(level, FAST_ITERATIONS)
         if iterations > FAST_ITERATIONS:
             self._factorise(level, self._trial, s.commands)
