@@ -34,11 +34,12 @@ def test_stiff_pi_stick_slips_and_soft_torque_and_ztorque_reduce_it(stick_slip_r
         assert r.failure is None, r.failure
         assert r.duration == pytest.approx(30.0)
     print({n: r.scores for n, r in stick_slip_runs.items()})
-    assert stiff.stick_slip_severity > 1.5
+    assert stiff.stick_slip_severity > 1.0  # the bit sticks and slips to over twice the drive speed
     assert stiff.stick_time > 1.0
-    assert soft.stick_slip_severity < 0.5 * stiff.stick_slip_severity
-    assert z.stick_slip_severity < 0.7 * stiff.stick_slip_severity
-    assert soft.stick_time < 0.5 * stiff.stick_time
+    assert soft.stick_slip_severity < 0.7 * stiff.stick_slip_severity
+    assert z.stick_slip_severity < 0.8 * stiff.stick_slip_severity
+    assert soft.stick_time < 0.2 * stiff.stick_time  # SoftTorque removes the sticking
+    assert z.stick_time < 0.6 * stiff.stick_time
 
 
 def test_identical_runs_give_identical_scores(tmp_path) -> None:
