@@ -19,7 +19,6 @@ stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-u
 
 from __future__ import annotations
 
-import math
 import os
 import resource
 import subprocess
@@ -28,6 +27,7 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -35,9 +35,6 @@ from scipy.linalg import lapack
 
 from drill_sim import config as config_module
 from drill_sim.stepping.simulator import Simulator
-
-ELEMENT_COUNTS = (100, 300, 1000, 3000)
-
 
 @dataclass(frozen=True)
 class MeshFigure:
@@ -106,10 +103,10 @@ def fitted_exponent(figures: list[MeshFigure]) -> float:
 
 
 def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_realtime_s: float | None = None,
-        node_fast_s: float = 20.0) -> dict:
+        node_fast_s: float = 20.0) -> dict[str, Any]:
     base = config_module.load(config_path)
     startup_seconds(False, config_path)  # make sure the cache is warm before timing it
-    figures = {
+    figures: dict[str, Any] = {
         "machine": _machine(),
         "config": config_path or "built-in defaults",
         "time_step_s": base.solver.time_step,

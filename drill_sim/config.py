@@ -456,7 +456,7 @@ def parameter_table(model: type[BaseModel] = Config, prefix: str = "") -> list[t
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
             rows.extend(parameter_table(annotation, key + "."))
             continue
-        extra = field.json_schema_extra or {}
+        extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
         if name == "sections":
             rows.extend(parameter_table(PipeSection, "sections[]."))
             rows.extend(parameter_table(Stabiliser, "sections[].stabilisers[]."))

@@ -4,11 +4,17 @@ One :class:`Outputs` per sample. Every quantity is SI (rad/s, N, N·m, m, s) exc
 field name says otherwise (``bit_rpm``). These records are what the recorder writes, what the
 ROS node publishes and what the analysis reads, so the field names are the vocabulary shared
 by every layer above the physics.
+
+The field lists below are *derived* from these dataclasses (:data:`SCALAR_FIELDS`,
+:data:`STATION_FIELDS`, :data:`FIELD_DTYPES`): the in-memory samples of a run, the
+``drill/state`` and ``lateral/state`` messages and the reader's columns all take their
+names from here, and ``msg_defs/msg/DrillState.msg`` is checked against them by a test.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import typing
+from dataclasses import dataclass, fields
 from enum import IntEnum
 
 import numpy as np
@@ -57,3 +63,18 @@ class Outputs:
     regime: BitRegime
     stuck: bool  # bit stick flag (|Omega_b| below the stick threshold)
     lateral: LateralStations
+
+
+#: The scalar fields of a sample besides ``time``, in declaration order: the fields of the
+#: ``DrillState`` message after its header, and the columns of a run's samples.
+SCALAR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(Outputs) if f.name not in ("time", "lateral"))
+#: The per-station fields of :class:`LateralStations` (the ``LateralStation`` message).
+STATION_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(LateralStations))
+
+_DTYPE_OF_TYPE: dict[object, type[np.generic]] = {float: np.float64, BitRegime: np.uint8, bool: np.bool_}
+#: numpy dtype of ``time`` and of every scalar field (float64; ``regime`` uint8; ``stuck`` bool).
+FIELD_DTYPES: dict[str, type[np.generic]] = {
+    name: _DTYPE_OF_TYPE[kind]
+    for name, kind in typing.get_type_hints(Outputs).items()
+    if name == "time" or name in SCALAR_FIELDS
+}

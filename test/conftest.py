@@ -1,33 +1,31 @@
-"""Shared builders for physics tests: configs of simple strings with known closed-form answers."""
+"""Shared fixtures: simple strings with closed-form answers (:mod:`rigs`), and one recorded run."""
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
 
 import pytest
+from rigs import RECORDED_SCHEDULE, SHORT, uniform_string
 
 from drill_sim import config
-
-
-def uniform_string(length: float, od: float = 0.127, id_: float = 0.076, element: float = 10.0,
-                   **sections: Any) -> config.Config:
-    """One uniform section, no mud, no gravity, no axial load, bare bit: the textbook rod/beam.
-
-    Keyword arguments are config sections to merge, e.g. ``bit={"inertia": 50.0}``.
-    """
-    data: dict[str, Any] = {
-        "sections": [{"name": "pipe", "length": length, "outer_diameter": od, "inner_diameter": id_}],
-        "mesh": {"max_element_length": element},
-        "well": {"vertical_length": 0.0, "gravity": 0.0},
-        "mud": {"density": 0.0, "flow_rate": 0.0},
-        "bit": {"mass": 0.0, "inertia": 0.0},
-        "top_drive": {"initial_hook_load": 0.0},
-    }
-    for key, value in sections.items():
-        data[key] = {**data.get(key, {}), **value}
-    return config.from_mapping(data, "test")
+from drill_sim.stepping.run import RunResult
 
 
 @pytest.fixture
 def make_uniform_string():
     return uniform_string
+
+
+@pytest.fixture(scope="session")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunResult, config.Config]:
+    """(bag directory, RunResult, Config) of one recorded headless run: 3 s on the short string."""
+    from drill_sim.io.recorder import BagRecorder
+    from drill_sim.io.sink import BagSink
+    from drill_sim.stepping.run import run_headless
+    from drill_sim.stepping.schedule import Schedule
+    from drill_sim.stepping.simulator import Simulator
+
+    cfg = config.load(None, SHORT)
+    sink = BagSink(BagRecorder(tmp_path_factory.mktemp("rec") / "short.mcap"))
+    result = run_headless(Simulator(cfg), 3.0, Schedule.from_entries(RECORDED_SCHEDULE), sink, progress=False)
+    return sink.directory, result, cfg

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from pydantic import BaseModel
+from rigs import ROOT
 
 from drill_sim import config
 from drill_sim.errors import ConfigError
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_stock_configs_load() -> None:
@@ -56,11 +56,40 @@ def test_overrides_are_yaml_typed_and_survive_a_dump_round_trip() -> None:
     assert config.from_mapping(yaml.safe_load(config.dump(cfg))) == cfg
 
 
-def test_every_parameter_is_documented_with_unit_and_meaning() -> None:
-    rows = config.parameter_table()
-    assert len(rows) > 50
-    for key, symbol, unit, _default, meaning in rows:
-        assert unit and meaning and symbol, key
+#: The units a parameter may be given in: SI (and "-" for a dimensionless number).
+SI_UNITS = {"-", "1/s", "Hz", "N", "N/m", "N/m²", "N/s", "N·m", "N·m/rad", "N·m·s/rad", "N·s/m²", "Pa", "kg",
+            "kg/m³", "kg·m²", "m", "m/(N·rev)", "m/s²", "m³/s", "rad/s", "s"}
+
+
+def _leaf_types(model: type[BaseModel], prefix: str = "") -> dict[str, object]:
+    """Every parameter key of the table (``sections[].length``) and its Python type."""
+    leaves: dict[str, object] = {}
+    for name, field in model.model_fields.items():
+        kind = field.annotation
+        if name == "sections":
+            leaves.update(_leaf_types(config.PipeSection, "sections[]."))
+        elif name == "stabilisers":
+            leaves.update(_leaf_types(config.Stabiliser, f"{prefix}stabilisers[]."))
+        elif isinstance(kind, type) and issubclass(kind, BaseModel):
+            leaves.update(_leaf_types(kind, f"{prefix}{name}."))
+        else:
+            leaves[f"{prefix}{name}"] = kind
+    return leaves
+
+
+def test_every_parameter_is_documented_with_an_si_unit_a_symbol_and_a_meaning() -> None:
+    rows = {key: (symbol, unit, meaning) for key, symbol, unit, _default, meaning in config.parameter_table()}
+    kinds = _leaf_types(config.Config)
+    assert sorted(rows) == sorted(kinds)  # every parameter is in the table, once
+    for key, (symbol, unit, meaning) in rows.items():
+        assert unit in SI_UNITS, f"{key}: unit {unit!r} is not SI"
+        assert len(meaning.split()) >= 2, f"{key}: meaning {meaning!r} explains nothing"
+        if kinds[key] is float:  # a physical quantity: a symbol to find it in the model's formulas
+            assert symbol not in ("", "-"), f"{key}: a quantity needs a symbol"
+        else:  # a label, a choice or a count
+            assert unit == "-", f"{key}: {kinds[key]} with unit {unit!r}"
+            if kinds[key] is not int:
+                assert symbol == "-", f"{key}: a label or choice has no symbol, got {symbol!r}"
 
 
 def test_readme_parameter_table_is_the_generated_one() -> None:

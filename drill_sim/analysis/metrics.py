@@ -75,7 +75,7 @@ def stick_intervals(
     lo, hi = _segment_stuck(t, x, threshold)
     intervals: list[list[float]] = []
     open_to_next = False  # the last interval reaches the end of the previous segment
-    for i in np.flatnonzero(hi > lo):
+    for i in map(int, np.flatnonzero(hi > lo)):
         start, end = _at(t, i, lo[i]), _at(t, i, hi[i])
         if open_to_next and lo[i] == 0.0 and intervals and intervals[-1][1] == t[i]:
             intervals[-1][1] = end
@@ -236,22 +236,6 @@ def cycle_onsets(
                 onsets.append(float(start))
         previous_end = float(end)
     return np.asarray(onsets, dtype=np.float64)
-
-
-def stick_cycles(
-    time: np.ndarray, bit_speed: np.ndarray, threshold: float = DEFAULT_THRESHOLD, release: float = 0.0,
-    min_duration: float = 0.0,
-) -> int:
-    """Number of stick-slip cycles: :func:`cycle_onsets` (each begins one stick-then-slip cycle)."""
-    return int(cycle_onsets(time, bit_speed, threshold, release, min_duration).size)
-
-
-def cycle_periods(
-    time: np.ndarray, bit_speed: np.ndarray, threshold: float = DEFAULT_THRESHOLD, release: float = 0.0,
-    min_duration: float = 0.0,
-) -> np.ndarray:
-    """Cycle-to-cycle periods [s]: the times between successive :func:`cycle_onsets`."""
-    return np.diff(cycle_onsets(time, bit_speed, threshold, release, min_duration))
 
 
 def mechanical_specific_energy(

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drill_sim.units import rad_s_to_rpm
+
 from . import metrics as m
 from .rundata import RunData
-
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 
 
 def _pyplot():
@@ -54,8 +54,8 @@ def write_figures(run: RunData, directory: str | Path, dpi: int = 110) -> list[P
 
     fig, ax = plt.subplots(figsize=(10, 4))
     if _finite(run.drive_speed):
-        ax.plot(t, run.drive_speed * RAD_S_TO_RPM, label="surface (top drive)", lw=1.0)
-    ax.plot(t, run.bit_speed * RAD_S_TO_RPM, label="bit", lw=1.0)
+        ax.plot(t, rad_s_to_rpm(run.drive_speed), label="surface (top drive)", lw=1.0)
+    ax.plot(t, rad_s_to_rpm(run.bit_speed), label="bit", lw=1.0)
     for start, end in m.stick_intervals(t, run.bit_speed, run.threshold):
         ax.axvspan(start, end, color="tab:red", alpha=0.15, lw=0)
     ax.set(xlabel="time [s]", ylabel="speed [rpm]", title=f"{run.name}: surface vs bit speed (stick shaded)")

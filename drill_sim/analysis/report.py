@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from drill_sim.tables import format_table
 
 from .compare import compare, unique_names
 from .windows import BY_KEY, METRICS, STATION_FIELDS, WINDOW_KEYS, Analysis
@@ -30,17 +31,6 @@ DEFINITIONS = {
              "(+x, from +y to +z); undetermined below 2 revolutions or 10 um orbit radius",
     "units": "JSON and CSV values are SI (s, rad/s, N, N*m, m/s, Pa, m; fractions 0..1)",
 }
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]], right: Sequence[int] = ()) -> str:
-    widths = [max(len(r[c]) for r in (header, *rows)) for c in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(
-            (cell.rjust(wd) if c in right else cell.ljust(wd)) for c, (cell, wd) in enumerate(zip(cells, widths))
-        ).rstrip()
-
-    return "\n".join([line(header), line(["-" * wd for wd in widths]), *(line(r) for r in rows)])
 
 
 def _fmt(value: Any, scale: float, fmt: str) -> str:
@@ -62,11 +52,11 @@ def text(analyses: list[Analysis], max_windows: int = 12) -> str:
     parts = [f"{a.run.name}: {len(a.run)} samples over {a.run.duration:.3f} s, "
              f"stick threshold {a.run.threshold:g} rad/s, min stick {a.min_stick:g} s"]
     rows = [(m.label, m.show(a.whole.get(m.key)), m.unit) for m in METRICS]
-    parts.append(_table(("metric", "value", "unit"), rows, right=(1,)))
+    parts.append(format_table(("metric", "value", "unit"), rows, right=(1,)))
     if a.stations:
         header = ("station", *(f"{label} [{unit}]" if unit else label for _, label, unit, _, _ in STATION_FIELDS))
         srows = [(str(s["station"]), *(_fmt(s[k], sc, f) for k, _, _, sc, f in STATION_FIELDS)) for s in a.stations]
-        parts.append(_table(header, srows, right=tuple(range(0, len(header)))))
+        parts.append(format_table(header, srows, right=tuple(range(0, len(header)))))
     if a.windows:
         keys = ("severity", "stick_fraction", "period_spectral", "bit_rpm_mean", "wob_mean", "tob_mean", "mse")
         header = ("window [s]", *(f"{BY_KEY[k].label.split(' (')[0]} [{BY_KEY[k].unit}]" for k in keys))
@@ -75,7 +65,7 @@ def text(analyses: list[Analysis], max_windows: int = 12) -> str:
         title = f"rolling windows of {a.window:g} s every {a.step:g} s"
         if len(shown) < len(a.windows):
             title += f" ({len(shown)} of {len(a.windows)} shown; all in --json/--csv)"
-        parts.append(title + "\n" + _table(header, wrows, right=tuple(range(1, len(header)))))
+        parts.append(title + "\n" + format_table(header, wrows, right=tuple(range(1, len(header)))))
     if a.run.notes:
         parts.append("\n".join(f"note: {n}" for n in a.run.notes))
     return "\n\n".join(parts)
@@ -100,7 +90,7 @@ def text_compare(analyses: list[Analysis]) -> str:
                       f"{p:+.1f}" if math.isfinite(p) else "-"]
         rows.append(cells)
     parts = [f"reference: {names[0]}; Δ = run − reference",
-             _table(header, rows, right=tuple(range(2, len(header))))]
+             format_table(header, rows, right=tuple(range(2, len(header))))]
     for name, a in zip(names, analyses):
         parts.extend(f"note ({name}): {n}" for n in a.run.notes)
     return "\n".join(parts[:1]) + "\n\n" + "\n".join(parts[1:])
@@ -205,8 +195,8 @@ def to_html(analyses: list[Analysis], figures: dict[str, list[Path]]) -> str:
         body.append(_html_table(("metric", "value", "unit"),
                                 [(m.label, m.show(a.whole.get(m.key)), m.unit) for m in METRICS]))
         if a.stations:
-            head = ("station", *(f"{lbl} [{u}]" if u else lbl for _, lbl, u, _, _ in STATION_FIELDS))
-            body.append(_html_table(head, [(str(s["station"]), *(_fmt(s[k], sc, f) for k, _, _, sc, f in STATION_FIELDS))
+            station_head = ("station", *(f"{lbl} [{u}]" if u else lbl for _, lbl, u, _, _ in STATION_FIELDS))
+            body.append(_html_table(station_head, [(str(s["station"]), *(_fmt(s[k], sc, f) for k, _, _, sc, f in STATION_FIELDS))
                                            for s in a.stations]))
         for note in a.run.notes:
             body.append(f"<p class='note'>note: {html.escape(note)}</p>")

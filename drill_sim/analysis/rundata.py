@@ -26,16 +26,19 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from drill_sim.io.errors import BagError
+from drill_sim.units import rpm_to_rad_s
 
 from .metrics import DEFAULT_THRESHOLD
 
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+if TYPE_CHECKING:
+    from drill_sim.config import Config
+    from drill_sim.stepping.run import Samples
 
 #: role -> default relative topic name
 DEFAULT_TOPICS: dict[str, str] = {
@@ -96,10 +99,6 @@ class RunData:
     def duration(self) -> float:
         return float(self.time[-1] - self.time[0]) if self.time.size > 1 else 0.0
 
-    def has(self, name: str) -> bool:
-        values = getattr(self, name)
-        return values.size > 0 and bool(np.any(np.isfinite(values)))
-
 
 def _nan(n: int) -> np.ndarray:
     return np.full(n, np.nan)
@@ -128,9 +127,8 @@ def from_arrays(
     return run
 
 
-def from_summary(summary: Any, config: Any, lateral: Lateral | None = None, name: str = "in-memory") -> RunData:
-    """A run from :func:`~drill_sim.stepping.run.run_headless`'s summary and the run's config."""
-    s = summary.samples
+def from_samples(s: Samples, config: Config, lateral: Lateral | None = None, name: str = "in-memory") -> RunData:
+    """A run from the samples of :func:`~drill_sim.stepping.run.run_headless` and the run's config."""
     return RunData(
         name=name, time=s.time.copy(), bit_speed=s.bit_speed.copy(), drive_speed=s.top_drive_speed.copy(),
         wob=s.wob.copy(), tob=s.tob.copy(), surface_torque=s.surface_torque.copy(), rop=s.rop.copy(),
@@ -331,7 +329,7 @@ def _from_std(
     if "top_drive_speed" in sources:
         sources["drive_speed"] = sources.pop("top_drive_speed")
     run = RunData(
-        name=name, time=time, bit_speed=s.value * RPM_TO_RAD_S, drive_speed=drive, wob=wob, tob=tob,
+        name=name, time=time, bit_speed=rpm_to_rad_s(s.value), drive_speed=drive, wob=wob, tob=tob,
         surface_torque=torque, rop=_nan(n), hook_load=float_role("hook_load"),
     )
     notes.append("no DrillState: ROP (hence MSE) not recorded")

@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from drill_sim.units import M_H_PER_M_S, RPM_PER_RAD_S
+
 from . import metrics as m
 from .rundata import RunData
 
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 DEFAULT_MIN_STICK = 0.02  # s: shorter dips under the threshold are a slip grazing it, not a stick
 
 
@@ -58,17 +59,17 @@ METRICS: tuple[Metric, ...] = (
     Metric("period_cycle", "stick-slip period (cycle-to-cycle mean)", "s", fmt=".3f"),
     Metric("period_cycle_std", "  cycle-to-cycle std", "s", fmt=".3f"),
     Metric("peak_ratio", "peak bit speed / mean drive speed", "-", fmt=".3f"),
-    Metric("bit_rpm_mean", "bit speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
-    Metric("bit_rpm_max", "bit speed max", "rpm", RAD_S_TO_RPM, ".2f"),
-    Metric("drive_rpm_mean", "drive speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
+    Metric("bit_rpm_mean", "bit speed mean", "rpm", RPM_PER_RAD_S, ".2f"),
+    Metric("bit_rpm_max", "bit speed max", "rpm", RPM_PER_RAD_S, ".2f"),
+    Metric("drive_rpm_mean", "drive speed mean", "rpm", RPM_PER_RAD_S, ".2f"),
     Metric("wob_mean", "WOB mean", "kN", 1e-3, ".3f"),
     Metric("wob_peak", "WOB peak", "kN", 1e-3, ".3f"),
     Metric("tob_mean", "TOB mean", "kN·m", 1e-3, ".4f"),
     Metric("tob_peak", "TOB peak", "kN·m", 1e-3, ".4f"),
     Metric("surface_torque_mean", "surface torque mean", "kN·m", 1e-3, ".4f"),
     Metric("surface_torque_peak", "surface torque peak", "kN·m", 1e-3, ".4f"),
-    Metric("rop_mean", "ROP mean", "m/h", 3600.0, ".3f"),
-    Metric("rop_peak", "ROP peak", "m/h", 3600.0, ".3f"),
+    Metric("rop_mean", "ROP mean", "m/h", M_H_PER_M_S, ".3f"),
+    Metric("rop_peak", "ROP peak", "m/h", M_H_PER_M_S, ".3f"),
     Metric("mse", "mechanical specific energy", "MPa", 1e-6, ".2f"),
     Metric("peak_radial", "lateral: peak radial displacement (all stations)", "mm", 1e3, ".3f"),
     Metric("peak_contact_force", "lateral: peak contact force (all stations)", "kN", 1e-3, ".3f"),

@@ -14,26 +14,30 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from drill_sim.errors import DrillSimError, SolverError
-from drill_sim.io.errors import BagError
+from drill_sim.tables import format_table
+
+if TYPE_CHECKING:
+    from drill_sim.config import Config
+    from drill_sim.stepping.run import RunResult
 
 PROG = "drill-sim"
 EXIT_USER_ERROR = 2
 
 
-class _UserError(Exception):
-    """An argparse usage error, reported like the others (one line, exit 2)."""
+class UsageError(DrillSimError):
+    """A command line argparse refuses, reported like every other user error (one line, exit 2)."""
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         command = self.prog.removeprefix(PROG).strip()
         where = f"{command}: " if command else ""
-        raise _UserError(f"{where}{message} (see {self.prog} --help)")
+        raise UsageError(f"{where}{message} (see {self.prog} --help)")
 
 
 def _positive_seconds(text: str) -> float:
@@ -194,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
 # ---------------------------------------------------------------------------------- commands
 
 
-def _load_config(args: argparse.Namespace):  # -> Config (import deferred: keeps --help fast)
+def _load_config(args: argparse.Namespace) -> Config:  # import deferred: keeps --help fast
     from drill_sim.config import load
 
     return load(args.config, args.overrides)
@@ -202,7 +206,7 @@ def _load_config(args: argparse.Namespace):  # -> Config (import deferred: keeps
 
 def _default_out(config_path: str | None) -> Path:
     stem = Path(config_path).stem if config_path else "default"
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     return Path("runs") / f"{stem}-{stamp}.mcap"
 
 
@@ -214,20 +218,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
     schedule.check_against(config)
     out = Path(args.out) if args.out else _default_out(args.config)
 
+    from drill_sim.io.errors import BagError
     from drill_sim.io.recorder import BagRecorder
+    from drill_sim.io.sink import BagSink
     from drill_sim.stepping.run import run_headless
     from drill_sim.stepping.simulator import Simulator
 
-    recorder = BagRecorder(out, overwrite=args.overwrite)
-    if recorder.paths.directory.exists() and any(recorder.paths.directory.iterdir()) and not args.overwrite:
-        raise BagError(f"{recorder.paths.directory} exists and is not empty; pass --overwrite or another --out")
+    sink = BagSink(BagRecorder(out, overwrite=args.overwrite))
+    if sink.directory.exists() and any(sink.directory.iterdir()) and not args.overwrite:
+        raise BagError(f"{sink.directory} exists and is not empty; pass --overwrite or another --out")
     sim = Simulator(config)
     try:
-        summary = run_headless(sim, args.duration, schedule, recorder, progress=args.progress)
+        result = run_headless(sim, args.duration, schedule, sink, progress=args.progress)
     except SolverError as err:
-        raise _WithRecording(err, recorder.paths.directory) from None
-    print(format_summary(summary))
-    return 128 + summary.stop_signal if summary.stop_signal is not None else 0
+        raise _WithRecording(err, sink.directory) from None
+    print(format_summary(result, config.output.stick_speed, sink.directory))
+    return 128 + result.stop_signal if result.stop_signal is not None else 0
 
 
 class _WithRecording(DrillSimError):
@@ -237,18 +243,24 @@ class _WithRecording(DrillSimError):
         super().__init__(f"{err}; the recording up to the failure is in {path}")
 
 
-def format_summary(summary) -> str:  # summary: RunSummary
-    """The run summary as an aligned two-column table."""
-    s = summary
+def format_summary(result: RunResult, stick_speed: float, output: Path | None) -> str:
+    """A run's figures as an aligned two-column table: timing, bit speed, stick time, samples."""
+    from drill_sim.analysis import metrics
+    from drill_sim.units import rad_s_to_rpm
+
+    s = result.samples
+    speeds = (float(s.bit_speed.min()), float(s.bit_speed.mean()), float(s.bit_speed.max()))
+    stick = metrics.stick_time(s.time, s.bit_speed, stick_speed)
+    fraction = metrics.stick_fraction(s.time, s.bit_speed, stick_speed)
     rows = [
-        ("simulated time", f"{s.simulated_time:.3f} s" + ("  (interrupted)" if s.interrupted else "")),
-        ("wall time", f"{s.wall_time:.3f} s"),
-        ("real-time factor", f"{s.real_time_factor:.2f}"),
-        ("bit speed min/mean/max", f"{s.bit_speed_min:.3f} / {s.bit_speed_mean:.3f} / {s.bit_speed_max:.3f} rad/s"),
-        ("", f"{s.bit_rpm_min:.1f} / {s.bit_rpm_mean:.1f} / {s.bit_rpm_max:.1f} rpm"),
-        ("stick time", f"{s.stick_time:.3f} s ({100.0 * s.stick_fraction:.1f} %)"),
-        ("samples", f"{s.n_samples} at {s.output_rate:g} Hz"),
-        ("output", str(s.output) if s.output is not None else "-"),
+        ("simulated time", f"{result.simulated_time:.3f} s" + ("  (interrupted)" if result.interrupted else "")),
+        ("wall time", f"{result.wall_time:.3f} s"),
+        ("real-time factor", f"{result.real_time_factor:.2f}"),
+        ("bit speed min/mean/max", " / ".join(f"{v:.3f}" for v in speeds) + " rad/s"),
+        ("", " / ".join(f"{rad_s_to_rpm(v):.1f}" for v in speeds) + " rpm"),
+        ("stick time", f"{stick:.3f} s ({100.0 * fraction:.1f} %)"),
+        ("samples", f"{len(s)} at {result.output_rate:g} Hz"),
+        ("output", str(output) if output is not None else "-"),
     ]
     width = max(len(label) for label, _ in rows)
     return "\n".join(f"{label:<{width}}  {value}" for label, value in rows)
@@ -282,19 +294,8 @@ def _cmd_modes(args: argparse.Namespace) -> int:
         )
         for i, m in enumerate(modes)
     ]
-    print(_table(header, rows, right=(0, 2, 3, 4)))
+    print(format_table(header, rows, right=(0, 2, 3, 4)))
     return 0
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]], right: Sequence[int] = ()) -> str:
-    widths = [max(len(r[c]) for r in (header, *rows)) for c in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(
-            (cell.rjust(w) if c in right else cell.ljust(w)) for c, (cell, w) in enumerate(zip(cells, widths))
-        ).rstrip()
-
-    return "\n".join([line(header), line(["-" * w for w in widths]), *(line(r) for r in rows)])
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -312,7 +313,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
             lines.append("| " + " | ".join(cells) + " |")
         print("\n".join(lines))
     else:
-        print(_table(header, rows))
+        print(format_table(header, rows))
     return 0
 
 
@@ -397,25 +398,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from drill_sim.playback.replay import replay
+    from drill_sim.ros.player import replay
+    from drill_sim.shutdown import stop_on_signals
 
-    stop = {"flag": False}
-    import signal
-
-    def handler(signum, frame):  # noqa: ANN001
-        if stop["flag"]:
-            raise KeyboardInterrupt
-        stop["flag"] = True
-
-    previous = signal.signal(signal.SIGINT, handler)
-    previous_term = signal.signal(signal.SIGTERM, handler)
-    try:
+    with stop_on_signals() as stop:
         stats = replay(args.path, args.rate, args.topics, args.clock, args.delay,
-                       should_stop=lambda: stop["flag"], progress=args.progress and sys.stderr.isatty(),
+                       should_stop=lambda: stop.requested, progress=args.progress and sys.stderr.isatty(),
                        wait_subscribers=args.wait_subscribers)
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        signal.signal(signal.SIGTERM, previous_term)
     print(f"replayed {stats.published} messages on {len(stats.topics)} topics in {stats.duration:.3f} s "
           f"(worst lateness {1e3 * stats.lateness_max:.1f} ms)" + ("; stopped early" if stats.stopped else ""))
     return 130 if stats.stopped else 0
@@ -438,23 +427,24 @@ def _cmd_resim(args: argparse.Namespace) -> int:
 
 
 def _cmd_cil(args: argparse.Namespace) -> int:
-    import json
+    from drill_sim.cil import Scenario, format_results
 
-    from drill_sim.ros import cil
+    scenario = Scenario.load(args.scenario)  # a bad scenario fails before ROS is imported
+
+    from drill_sim.ros.cil import run
 
     kwargs = dict(duration=args.duration, rate=args.rate, watchdog_timeout=args.watchdog_timeout,
                   watchdog_action=args.watchdog_action)
-    scenario = cil.Scenario.load(args.scenario)
     results = []
     if args.baseline != "none" and args.baseline != args.controller:
-        results.append(cil.run(args.baseline, scenario, **kwargs))
-    results.append(cil.run(args.controller, scenario, out=args.out, **kwargs))
+        results.append(run(args.baseline, scenario, **kwargs))
+    results.append(run(args.controller, scenario, out=args.out, **kwargs))
     if args.json:
         print(json.dumps([{"controller": r.controller, "bag": str(r.bag), "duration": r.duration, "scores": r.scores,
                            "failure": r.failure, "watchdog": r.watchdog[-1:]} for r in results], indent=2))
     else:
         print(f"scenario {scenario.path}: {results[-1].duration:g} s simulated")
-        print(cil.table(results))
+        print(format_results(results))
         print(f"bag: {results[-1].bag}")
     return 1 if results[-1].failure else 0
 
@@ -481,12 +471,10 @@ def _known_topic(name: str) -> None:
     try:
         topics.topic(name)
     except KeyError as err:
-        raise _UserError(str(err).strip("'\"")) from None
+        raise UsageError(str(err).strip("'\"")) from None
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    import json
-
     from drill_sim import bench
 
     if args.config is not None:
@@ -513,9 +501,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return int(args.handler(args))
-    except _UserError as err:
-        return _fail(str(err))
-    except (DrillSimError, BagError) as err:
+    except DrillSimError as err:
         return _fail(str(err) or type(err).__name__)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -11,6 +11,7 @@ them as a ROS 2 node.
 from __future__ import annotations
 
 from drill_sim.config import Config
+from drill_sim.errors import ConfigError
 
 from .base import Command, Controller, Measurement
 from .pi import PI, StiffPI
@@ -26,11 +27,12 @@ CONTROLLERS: dict[str, type[Controller]] = {
 def make(name: str, config: Config, stick_slip_frequency: float | None = None) -> Controller:
     """The controller ``name`` (a key of :data:`CONTROLLERS`) tuned for ``config``."""
     if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r} (known: {', '.join(CONTROLLERS)})")
+        raise ConfigError(f"controller: unknown controller {name!r} (known: {', '.join(CONTROLLERS)})")
     if name == "stiff_pi":
         return StiffPI.from_config(config)
-    params = string_parameters(config, stick_slip_frequency)
-    return CONTROLLERS[name](params)
+    tuned: dict[str, type[SoftTorque | ZTorque]] = {"soft_torque": SoftTorque, "soft_speed": SoftSpeed,
+                                                    "ztorque": ZTorque}
+    return tuned[name](string_parameters(config, stick_slip_frequency))
 
 
 __all__ = ["CONTROLLERS", "PI", "Command", "Controller", "Measurement", "SoftSpeed", "SoftTorque", "StiffPI",

@@ -3,7 +3,7 @@
 * ζ = I_p sqrt(Gρ) [N·m·s/rad], the characteristic torsional impedance of the pipe at surface
   (the *top* section, the one the drive looks into): a torsional wave travelling up the pipe
   carries torque T = ζ·ω; a drive whose impedance equals ζ absorbs it instead of reflecting it.
-  ``drill_sim.physics.sections.Section.torsional_impedance``; for the default 5 in pipe
+  ``drill_sim.physics.sections.top_section(config).torsional_impedance``; for the default 5 in pipe
   (OD 127 mm, ID 76 mm) ζ ≈ 561 N·m·s/rad.
 * J_td = ``top_drive.inertia``.
 * f_s: the stick-slip frequency, taken as the string's first torsional natural frequency
@@ -21,8 +21,7 @@ import math
 from dataclasses import dataclass
 
 from drill_sim.config import Config
-from drill_sim.physics.modal import modal_analysis
-from drill_sim.physics.sections import Section
+from drill_sim.physics.sections import top_section
 
 
 @dataclass(frozen=True)
@@ -35,15 +34,12 @@ class StringParameters:
     speed_ki: float  # N·m/rad
 
 
-def top_section(config: Config) -> Section:
-    s, mat = config.sections[0], config.material
-    return Section(s.outer_diameter, s.inner_diameter, mat.youngs_modulus, mat.poisson_ratio, mat.density)
-
-
 def string_parameters(config: Config, stick_slip_frequency: float | None = None) -> StringParameters:
     """ζ, J_td and f_s of ``config`` (f_s from the modal analysis unless given)."""
     f_s = stick_slip_frequency
     if f_s is None:
+        from drill_sim.physics.modal import modal_analysis  # scipy and the kernels: only when needed
+
         f_s = modal_analysis(config, count=1, kinds=("torsional",))[0].frequency
     td = config.top_drive
     return StringParameters(top_section(config).torsional_impedance, td.inertia, float(f_s), td.max_torque,

@@ -15,7 +15,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from drill_sim.outputs import Outputs
+from drill_sim.outputs import FIELD_DTYPES, SCALAR_FIELDS, STATION_FIELDS, Outputs
 
 from . import topics as t
 from .resources import msg_dir
@@ -79,37 +79,20 @@ def diagnostics_msg(time_ns: int, name: str, level: int, message: str, values: d
     return types[t.DIAGNOSTIC_ARRAY](header=header(time_ns), status=[status])
 
 
+#: How a field's value becomes a message field (numpy scalars and enums to plain Python).
+_TO_MESSAGE = {np.float64: float, np.uint8: int, np.bool_: bool}
+_CASTS = tuple((name, _TO_MESSAGE[FIELD_DTYPES[name]]) for name in SCALAR_FIELDS)
+
+
 def drill_state_fields(out: Outputs) -> dict[str, Any]:
     """The ``DrillState`` fields of a sample but the header: one mapping for rosbags and rclpy."""
-    return {
-        "bit_speed": float(out.bit_speed),
-        "bit_rpm": float(out.bit_rpm),
-        "wob": float(out.wob),
-        "tob": float(out.tob),
-        "surface_torque": float(out.surface_torque),
-        "top_drive_speed": float(out.top_drive_speed),
-        "top_drive_speed_cmd": float(out.top_drive_speed_cmd),
-        "motor_torque": float(out.motor_torque),
-        "hook_load": float(out.hook_load),
-        "depth_of_cut": float(out.depth_of_cut),
-        "rop": float(out.rop),
-        "bit_depth": float(out.bit_depth),
-        "regime": int(out.regime),
-        "stuck": bool(out.stuck),
-    }
+    return {name: cast(getattr(out, name)) for name, cast in _CASTS}
 
 
 def lateral_station_fields(out: Outputs) -> list[dict[str, float]]:
     """The ``LateralStation`` fields of each sensor station of a sample."""
-    lat = out.lateral
-    columns = [
-        np.asarray(a, dtype=np.float64).ravel()
-        for a in (lat.axial_position, lat.y, lat.z, lat.radial, lat.contact_force)
-    ]
-    return [
-        {"axial_position": float(x), "y": float(y), "z": float(z), "radial": float(r), "contact_force": float(f)}
-        for x, y, z, r, f in zip(*columns, strict=True)
-    ]
+    columns = [np.asarray(getattr(out.lateral, name), dtype=np.float64).ravel() for name in STATION_FIELDS]
+    return [dict(zip(STATION_FIELDS, map(float, values))) for values in zip(*columns, strict=True)]
 
 
 def drill_state_msg(out: Outputs) -> Any:

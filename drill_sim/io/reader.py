@@ -17,15 +17,12 @@ from typing import Any
 import numpy as np
 from rosbags.highlevel import AnyReader
 
+from drill_sim.outputs import FIELD_DTYPES, SCALAR_FIELDS, STATION_FIELDS
+
 from . import topics as t
 from .bagmeta import bag_paths
 from .errors import BagError
 
-_LATERAL_FIELDS = ("axial_position", "y", "z", "radial", "contact_force")
-_DRILL_FIELDS = (
-    "bit_speed", "bit_rpm", "wob", "tob", "surface_torque", "top_drive_speed",
-    "top_drive_speed_cmd", "motor_torque", "hook_load", "depth_of_cut", "rop", "bit_depth",
-)  # fmt: skip
 _FLOAT64_CDR = np.dtype([("encapsulation", "<u4"), ("data", "<f8")])  # packed, 12 bytes
 _CDR_LE = 0x00000100  # bytes 00 01 00 00: CDR little-endian, no options
 
@@ -198,41 +195,43 @@ def read_config(path: str | os.PathLike[str]) -> str:
 # -- converters: raw CDR blobs of one topic -> field arrays ------------------------------
 
 
+def _decode(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> list[Any]:
+    return [reader.deserialize(b, msgtype) for b in blobs]
+
+
 def _float64(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> dict[str, np.ndarray]:
     if all(len(b) == _FLOAT64_CDR.itemsize for b in blobs):
         rec = np.frombuffer(b"".join(blobs), dtype=_FLOAT64_CDR)
         if np.all(rec["encapsulation"] == _CDR_LE):
             return {"data": rec["data"].copy()}
-    return {"data": np.array([reader.deserialize(b, msgtype).data for b in blobs], dtype=float)}
+    return {"data": np.array([m.data for m in _decode(reader, msgtype, blobs)], dtype=float)}
 
 
 def _string(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> dict[str, np.ndarray]:
-    return {"data": np.array([reader.deserialize(b, msgtype).data for b in blobs], dtype=object)}
+    return {"data": np.array([m.data for m in _decode(reader, msgtype, blobs)], dtype=object)}
 
 
 def _drill_state(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> dict[str, np.ndarray]:
-    msgs = [reader.deserialize(b, msgtype) for b in blobs]
-    fields = {f: np.array([getattr(m, f) for m in msgs], dtype=np.float64) for f in _DRILL_FIELDS}
-    fields["regime"] = np.array([m.regime for m in msgs], dtype=np.uint8)
-    fields["stuck"] = np.array([m.stuck for m in msgs], dtype=bool)
+    msgs = _decode(reader, msgtype, blobs)
+    fields = {f: np.array([getattr(m, f) for m in msgs], dtype=FIELD_DTYPES[f]) for f in SCALAR_FIELDS}
     fields["stamp_ns"] = _stamps(msgs)
     return fields
 
 
 def _lateral_state(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> dict[str, np.ndarray]:
-    msgs = [reader.deserialize(b, msgtype) for b in blobs]
+    msgs = _decode(reader, msgtype, blobs)
     n_st = max((len(m.stations) for m in msgs), default=0)
-    fields = {f: np.full((len(msgs), n_st), np.nan) for f in _LATERAL_FIELDS}
+    fields = {f: np.full((len(msgs), n_st), np.nan) for f in STATION_FIELDS}
     for i, m in enumerate(msgs):
         for j, st in enumerate(m.stations):
-            for f in _LATERAL_FIELDS:
+            for f in STATION_FIELDS:
                 fields[f][i, j] = getattr(st, f)
     fields["stamp_ns"] = _stamps(msgs)
     return fields
 
 
 def _wrench(reader: AnyReader, msgtype: str, blobs: list[bytes]) -> dict[str, np.ndarray]:
-    msgs = [reader.deserialize(b, msgtype) for b in blobs]
+    msgs = _decode(reader, msgtype, blobs)
     fields = {
         f"{kind}_{axis}": np.array(
             [getattr(getattr(m.wrench, kind), axis) for m in msgs], dtype=np.float64

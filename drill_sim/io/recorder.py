@@ -92,10 +92,6 @@ class BagRecorder:
 
     # -- lifecycle -------------------------------------------------------------------------
 
-    @property
-    def is_open(self) -> bool:
-        return self._writer is not None
-
     def open(self) -> BagRecorder:
         """Create the bag directory and MCAP file and declare every topic of :mod:`.topics`."""
         if self._writer is not None:

@@ -17,7 +17,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import BagError
+from drill_sim.errors import InstallError
 
 _PACKAGE_DIR = Path(__file__).resolve().parent.parent  # .../drill_sim
 
@@ -27,13 +27,13 @@ def _first_dir(env: str, candidates: list[Path], pattern: str, what: str) -> Pat
     if override:
         path = Path(override)
         if not path.is_dir():
-            raise BagError(f"${env} = {override} is not a directory")
+            raise InstallError(f"${env} = {override} is not a directory")
         return path
     for path in candidates:
         if path.is_dir() and any(path.glob(pattern)):
             return path
     tried = ", ".join(str(p) for p in candidates)
-    raise BagError(f"cannot find the {what} (tried {tried}); set ${env}")
+    raise InstallError(f"cannot find the {what} (tried {tried}); set ${env}")
 
 
 def msg_dir() -> Path:

@@ -44,11 +44,6 @@ class Topic:
     direction: Direction
     latched: bool = False  # transient-local durability (the config, published once)
 
-    @property
-    def qualified(self) -> str:
-        """Fully-qualified name in the root namespace, as stored in a bag."""
-        return qualify(self.name)
-
 
 DRILL_STATE_TOPIC = Topic("drill/state", DRILL_STATE, Direction.OUTPUT)
 BIT_RPM = Topic("bit/rpm", FLOAT64, Direction.OUTPUT)

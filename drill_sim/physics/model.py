@@ -100,9 +100,6 @@ class DrillstringModel:
     def dof(self, node: int, name: str) -> int:
         return node * N_DOF + DOF[name]
 
-    def section_at_top(self) -> Section:
-        return self.sections[int(self.element_section[0])]
-
     def geometric_stiffness(self, axial_force: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
         """Σ P_e K̂_g,e in band storage: the stress stiffness of a given tension distribution.
 

@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from drill_sim.config import Config, Material, PipeSection
 
 
 def cowper_shear_coefficient(outer_diameter: float, inner_diameter: float, poisson: float) -> float:
@@ -30,10 +34,6 @@ class Section:
     youngs_modulus: float  # E [Pa]
     poisson_ratio: float  # ν [-]
     density: float  # ρ_s [kg/m³]
-
-    @property
-    def outer_radius(self) -> float:
-        return 0.5 * self.outer_diameter
 
     @property
     def area(self) -> float:
@@ -118,3 +118,14 @@ class Section:
     def axial_wave_speed(self) -> float:
         """c_a = sqrt(E/ρ) [m/s]."""
         return math.sqrt(self.youngs_modulus / self.density)
+
+
+def section_of(pipe: PipeSection, material: Material) -> Section:
+    """The properties of one configured pipe section of the given material."""
+    return Section(pipe.outer_diameter, pipe.inner_diameter, material.youngs_modulus, material.poisson_ratio,
+                   material.density)
+
+
+def top_section(config: Config) -> Section:
+    """The top section (``sections[0]``): the pipe the top drive turns and looks into."""
+    return section_of(config.sections[0], config.material)

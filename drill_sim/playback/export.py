@@ -36,7 +36,6 @@ def export(path: str | os.PathLike[str], out: str | os.PathLike[str], fmt: str =
     """Write the topics of the recording at ``path`` into directory ``out``; returns the files."""
     if fmt not in ("csv", "parquet"):
         raise ValueError(fmt)
-    pa = pq = None
     if fmt == "parquet":
         try:
             import pyarrow as pa

@@ -24,6 +24,7 @@ import yaml
 
 from drill_sim.io import topics as t
 from drill_sim.io.errors import BagError
+from drill_sim.tables import format_table
 
 COMPARED = ("bit_speed", "wob", "tob", "surface_torque", "top_drive_speed", "motor_torque", "hook_load",
             "depth_of_cut", "rop", "bit_depth")
@@ -54,7 +55,6 @@ class ResimResult:
     duration: float
     commands: int
     notes: list[str] = field(default_factory=list)
-    summary: Any = None
 
     def ok(self, tolerance: float = DEFAULT_TOLERANCE) -> bool:
         return all(e.ok(tolerance) for e in self.errors)
@@ -132,6 +132,8 @@ def compare_state(recorded: Any, samples: Any) -> list[FieldError]:
 def resim(path: str | os.PathLike[str], overrides: list[str] | tuple[str, ...] = (),
           out: str | os.PathLike[str] | None = None, progress: bool = False, overwrite: bool = False) -> ResimResult:
     from drill_sim.io.reader import read_bag
+    from drill_sim.io.recorder import BagRecorder
+    from drill_sim.io.sink import BagSink
     from drill_sim.stepping.run import run_headless
     from drill_sim.stepping.schedule import Schedule
     from drill_sim.stepping.simulator import Simulator
@@ -149,25 +151,18 @@ def resim(path: str | os.PathLike[str], overrides: list[str] | tuple[str, ...] =
     entries = schedule_entries(series, config, notes)
     schedule = Schedule.from_entries(entries, f"{where} (recorded commands)")
     duration = float(state.time[-1])
-    recorder = None
-    if out is not None:
-        from drill_sim.io.recorder import BagRecorder
-
-        recorder = BagRecorder(Path(out), overwrite=overwrite)
-    sim = Simulator(config)
-    summary = run_headless(sim, duration, schedule, recorder, progress=progress)
-    errors = compare_state(state, summary.samples)
-    return ResimResult(errors, len(summary.samples), summary.simulated_time, len(entries), notes, summary)
+    sink = BagSink(BagRecorder(Path(out), overwrite=overwrite)) if out is not None else None
+    result = run_headless(Simulator(config), duration, schedule, sink, progress=progress)
+    errors = compare_state(state, result.samples)
+    return ResimResult(errors, len(result.samples), result.simulated_time, len(entries), notes)
 
 
 def format_result(result: ResimResult, tolerance: float) -> str:
-    from drill_sim.analysis.report import _table
-
     rows = [(e.field, f"{e.max_abs:.4g}", f"{e.rms:.4g}", f"{e.scale:.4g}", f"{e.relative:.3g}",
              "ok" if e.ok(tolerance) else "DIFFERS") for e in result.errors]
     head = (f"re-simulated {result.duration:.3f} s ({result.samples} samples) from {result.commands} recorded "
             f"command entries; tolerance {tolerance:g} of each field's peak")
-    lines = [head, _table(("field", "max |Δ|", "rms Δ", "peak |rec|", "max |Δ|/peak", ""), rows, right=(1, 2, 3, 4))]
+    lines = [head, format_table(("field", "max |Δ|", "rms Δ", "peak |rec|", "max |Δ|/peak", ""), rows, right=(1, 2, 3, 4))]
     lines += [f"note: {n}" for n in result.notes]
     lines.append("result: reproduces the recording" if result.ok(tolerance)
                  else "result: DIFFERS from the recording")

@@ -14,11 +14,11 @@ machine's load decides them.
 
 from __future__ import annotations
 
-import argparse
 import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -30,15 +30,11 @@ from drill_sim.stepping.simulator import Simulator
 
 
 def _node(mode: str, record: str, config: str, overrides: list[str]) -> SimNode:
-    params = [Parameter("mode", value=mode), Parameter("record", value=record), Parameter("config", value=config)]
+    params: list[Parameter[Any]] = [Parameter("mode", value=mode), Parameter("record", value=record),
+                                    Parameter("config", value=config)]
     if overrides:
         params.append(Parameter("set", value=overrides))
     return SimNode(parameter_overrides=params)
-
-
-def _percentiles(node: SimNode) -> str:
-    p50, p99, p999, pmax = node.step_times.percentiles((50, 99, 99.9, 100))
-    return f"p50 {p50 * 1e3:.3f} ms, p99 {p99 * 1e3:.3f} ms, p99.9 {p999 * 1e3:.3f} ms, max {pmax * 1e3:.3f} ms"
 
 
 def bench_realtime(duration: float, config: str, overrides: list[str]) -> dict:
@@ -105,13 +101,13 @@ def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> dic
     return {"simulated_s": sim_seconds, "wall_s": wall, "real_time_factor": sim_seconds / wall}
 
 
-def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict:
+def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict[str, Any]:
     """All three, in one ROS context; ``realtime_seconds`` 0 skips the realtime run."""
     config = config or str(st.default_config_path() or "")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rclpy.init()
     try:
-        figures = {"realtime": bench_realtime(realtime_seconds, config, []) if realtime_seconds > 0 else None}
+        figures: dict[str, Any] = {"realtime": bench_realtime(realtime_seconds, config, []) if realtime_seconds > 0 else None}
         figures["fast_recording"] = bench_fast(fast_seconds, config, [])
         figures["headless"] = bench_headless(fast_seconds, config, [])
     finally:

@@ -1,7 +1,9 @@
-"""Controller in the loop: ``drill-sim cil`` and :mod:`drill_sim.testing`.
+"""Controller in the loop on ROS: ``drill-sim cil`` and the ``cil_run`` fixture of :mod:`drill_sim.testing`.
 
 Starts ``sim_node`` in lockstep and a controller as a separate process (one of ours by name,
-or any command line), runs a scenario, records the bag, and scores it.
+or any command line), runs a :class:`~drill_sim.cil.scenario.Scenario`, records the bag, and
+scores it (:func:`~drill_sim.cil.results.score_recording`). This module holds only the ROS
+part: the processes, the harness node that relays their topics, and the run loop.
 
 Wiring (all in a private ROS domain, discovery limited to localhost):
 
@@ -20,24 +22,14 @@ Wiring (all in a private ROS domain, discovery limited to localhost):
   answers nothing for ``silence`` wall seconds ("controller silent since t = ..."); then it
   keeps the rig going with ``~/step`` so that the node's watchdog (``watchdog.timeout``,
   ``watchdog.action``) acts on simulated time and shows in the bag: ``top_drive_speed_cmd``
-  of ``drill/state`` ramps down (ramp_down) and ``/diagnostics`` reports ``TRIPPED``.
-
-Scenario file (YAML)::
-
-    description: ...
-    config: default.yaml            # relative to the scenario file, or config/ of this install
-    set: [sections.0.length=1200]   # overrides
-    duration: 30                    # s (``--duration`` overrides)
-    score_from: 10                  # s: scores over [score_from, end] (start-up excluded)
-    commands:                       # drill_sim.stepping.schedule entries: top_drive_speed/_rpm, hook_load
-      - {time: 0, top_drive_speed: 3.0}
-    formation:                      # parameter changes at a time
-      - {time: 15, set: {bit.rgd.intrinsic_specific_energy: 1.6e8}}
+  of ``drill/state`` ramps down (ramp_down) and ``/diagnostics`` reports ``TRIPPED``;
+* an external controller also finds the rig it runs against in its environment:
+  ``$DRILL_SIM_CONFIG`` (config path, empty: defaults), ``$DRILL_SIM_SET`` (overrides, one per
+  line) and ``$DRILL_SIM_RATE`` (control rate [Hz]).
 """
 
 from __future__ import annotations
 
-import math
 import os
 import random
 import shlex
@@ -46,101 +38,34 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import yaml
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from drill_sim_msgs.msg import DrillState
+from drill_sim_msgs.srv import Step
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
 
-from drill_sim import config as cfg
+from drill_sim.cil.results import CilResult, score_recording
+from drill_sim.cil.scenario import Scenario, ScenarioError
+from drill_sim.controllers import CONTROLLERS
 from drill_sim.errors import DrillSimError
-from drill_sim.io.resources import config_dir
-from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, Schedule
+from drill_sim.stepping.schedule import HOOK_LOAD
 
-OUR_CONTROLLERS = ("stiff_pi", "soft_torque", "soft_speed", "ztorque")
-SCORE_KEYS = ("stick_slip_severity", "stick_time", "mean_rop", "peak_surface_torque", "energy")
-SCORE_UNITS = {"stick_slip_severity": "-", "stick_time": "s", "mean_rop": "m/h", "peak_surface_torque": "kN·m",
-               "energy": "MJ"}
 START_TIMEOUT = 90.0  # wall s for the node and the controller's first answer
+COMMAND_TOPICS = ("top_drive/torque_cmd", "top_drive/speed_cmd", "hook_load_cmd")
 
 
-class CilError(DrillSimError):
-    pass
-
-
-@dataclass
-class Scenario:
-    path: Path
-    description: str
-    config_path: Path | None
-    overrides: list[str]
-    duration: float
-    score_from: float
-    schedule: Schedule
-    formation: list[tuple[float, dict[str, Any]]]
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> Scenario:
-        path = Path(path)
-        if not path.is_file():
-            raise CilError(f"{path}: scenario file not found")
-        data = yaml.safe_load(path.read_text()) or {}
-        if not isinstance(data, dict):
-            raise CilError(f"{path}: a scenario is a mapping")
-        unknown = set(data) - {"description", "config", "set", "duration", "score_from", "commands", "formation"}
-        if unknown:
-            raise CilError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
-        config_path = None
-        if data.get("config"):
-            config_path = path.parent / data["config"]
-            if not config_path.is_file():
-                config_path = config_dir() / data["config"]
-        schedule = Schedule.from_entries(data.get("commands"), str(path))
-        if any(p.channel not in (SPEED, HOOK_LOAD) for p in schedule.setpoints):
-            raise CilError(f"{path}: commands: only top_drive_speed/top_drive_rpm and hook_load (the controller "
-                           "commands the drive)")
-        formation = []
-        for i, item in enumerate(data.get("formation") or []):
-            if not isinstance(item, dict) or "time" not in item or not isinstance(item.get("set"), dict):
-                raise CilError(f"{path}: formation[{i}]: expected {{time: T, set: {{key: value}}}}")
-            values = {}
-            for key, value in item["set"].items():
-                try:
-                    values[str(key)] = float(value)  # YAML reads 1.6e8 (no dot) as a string
-                except (TypeError, ValueError):
-                    raise CilError(f"{path}: formation[{i}].set.{key}: {value!r} is not a number") from None
-            formation.append((float(item["time"]), values))
-        scenario = cls(path, str(data.get("description", "")), config_path, [str(s) for s in data.get("set") or []],
-                       float(data.get("duration", 30.0)), float(data.get("score_from", 0.0)), schedule,
-                       sorted(formation, key=lambda f: f[0]))
-        scenario.config()  # refuse a bad config now
-        return scenario
-
-    def config(self) -> cfg.Config:
-        return cfg.load(self.config_path, self.overrides)
-
-    def setpoint(self, t: float) -> float:
-        """The driller's drive-speed setpoint at ``t`` [rad/s] (0 before the first entry)."""
-        return self.schedule.commands_at(t).get(SPEED, 0.0)
-
-
-@dataclass
-class CilResult:
-    controller: str
-    scenario: str
-    bag: Path
-    duration: float  # simulated s actually run
-    scores: dict[str, float]
-    failure: str | None = None  # "controller exited with code 1 at t = ..." / "controller silent since t = ..."
-    watchdog: list[str] = field(default_factory=list)  # diagnostics watchdog states seen after a failure
-    log: str = ""
-
-    def __getattr__(self, name: str) -> Any:
-        scores = self.__dict__.get("scores", {})
-        if name in scores:
-            return scores[name]
-        raise AttributeError(name)
+class HarnessError(DrillSimError):
+    """The harness could not run the rig: a process did not start, connect or answer."""
 
 
 def ros_env(domain: int) -> dict[str, str]:
@@ -156,7 +81,7 @@ def _ros_list(items: list[str]) -> str:
 
 def controller_command(controller: str | list[str], scenario: Scenario, rate: float) -> list[str]:
     """Our controller by name, else the command line as given (a string is split like a shell)."""
-    if isinstance(controller, str) and controller in OUR_CONTROLLERS:
+    if isinstance(controller, str) and controller in CONTROLLERS:
         args = [sys.executable, "-m", "drill_sim.ros.controller_node", "--ros-args", "-p", f"controller:={controller}",
                 "-p", f"rate:={float(rate)!r}", "-p", f"speed_setpoint:={float(scenario.setpoint(0.0))!r}"]
         if scenario.config_path is not None:
@@ -167,44 +92,10 @@ def controller_command(controller: str | list[str], scenario: Scenario, rate: fl
     return shlex.split(controller) if isinstance(controller, str) else list(controller)
 
 
-def _scores(bag: Path, start: float) -> dict[str, float]:
-    from drill_sim.analysis import metrics as m
-    from drill_sim.analysis.rundata import from_bag
-    from drill_sim.io.reader import read_bag
+class HarnessNode:
+    """The harness's own rclpy node (private context): hears the rig and the controller, relays commands."""
 
-    run = from_bag(bag)
-    keep = run.time >= start - 1e-9
-    t, om = run.time[keep], run.bit_speed[keep]
-    state = read_bag(bag, ["drill/state"])["drill/state"]
-    st = np.asarray(state.time)
-    sel = st >= start - 1e-9
-    power = np.asarray(state.fields["motor_torque"])[sel] * np.asarray(state.fields["top_drive_speed"])[sel]
-    ts = st[sel]
-    energy = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(ts))) if ts.size > 1 else math.nan
-    torque = run.surface_torque[keep]
-    return {
-        "stick_slip_severity": m.severity(om),
-        "stick_time": m.stick_time(t, om, run.threshold),
-        "mean_rop": float(np.nanmean(run.rop[keep])) * 3600.0,
-        "peak_surface_torque": float(np.nanmax(np.abs(torque))) / 1e3,
-        "energy": energy / 1e6,
-    }
-
-
-class _Harness:
     def __init__(self, domain: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from drill_sim_msgs.msg import DrillState
-        from drill_sim_msgs.srv import Step
-        from rcl_interfaces.srv import SetParameters
-        from std_msgs.msg import Float64
-
-        self.Float64, self.Step, self.SetParameters = Float64, Step, SetParameters
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = Node("cil_harness", context=self.context)
@@ -220,13 +111,12 @@ class _Harness:
         self.command_subs = [
             self.node.create_subscription(Float64, name, lambda msg, n=name: self.commands.append((n, msg.data)),
                                           reliable)
-            for name in ("top_drive/torque_cmd", "top_drive/speed_cmd")]
+            for name in COMMAND_TOPICS[:2]]  # the drive commands a controller may send
         self.node.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, reliable)
-        self.out = {name: self.node.create_publisher(Float64, f"cil/{name}", reliable)
-                    for name in ("top_drive/torque_cmd", "top_drive/speed_cmd", "hook_load_cmd")}
+        self.out = {name: self.node.create_publisher(Float64, f"cil/{name}", reliable) for name in COMMAND_TOPICS}
         self.setpoint_pub = self.node.create_publisher(Float64, "top_drive/speed_setpoint", latched)
-        self.step_client = self.node.create_client(Step, "/sim_node/step")
-        self.param_client = self.node.create_client(SetParameters, "/sim_node/set_parameters")
+        self.step_client: Any = self.node.create_client(Step, "/sim_node/step")
+        self.param_client: Any = self.node.create_client(SetParameters, "/sim_node/set_parameters")
 
     def command_publishers(self) -> int:
         return sum(sub.get_publisher_count() for sub in self.command_subs)
@@ -237,7 +127,7 @@ class _Harness:
                 if kv.key == "watchdog":
                     self.watchdog.append(kv.value)
 
-    def spin_until(self, done, timeout: float) -> bool:
+    def spin_until(self, done: Callable[[], object], timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         while not done():
             if time.monotonic() > deadline:
@@ -247,32 +137,32 @@ class _Harness:
 
     def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
         if not self.spin_until(client.service_is_ready, START_TIMEOUT):
-            raise CilError(f"service {client.srv_name} not available")
+            raise HarnessError(f"service {client.srv_name} not available")
         future = client.call_async(request)
         if not self.spin_until(future.done, timeout):
-            raise CilError(f"no reply from {client.srv_name}")
+            raise HarnessError(f"no reply from {client.srv_name}")
         return future.result()
 
-    def set_parameters(self, values: dict[str, Any]) -> None:
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-
-        params = []
-        for key, value in values.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise CilError(f"formation: {key}: {value!r} is not a number")
-            params.append(Parameter(name=key, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                                   double_value=float(value))))
-        reply = self.call(self.param_client, self.SetParameters.Request(parameters=params))
+    def set_parameters(self, values: dict[str, float]) -> None:
+        """A formation change: config keys set on the node between control periods."""
+        params = [Parameter(name=key, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+                  for key, value in values.items()]
+        reply = self.call(self.param_client, SetParameters.Request(parameters=params))
         bad = [r.reason for r in reply.results if not r.successful]
         if bad:
-            raise CilError(f"formation change refused: {'; '.join(bad)}")
+            raise ScenarioError(f"formation change refused: {'; '.join(bad)}")
 
     def send(self, name: str, value: float) -> None:
-        self.out[name].publish(self.Float64(data=float(value)))
+        self.out[name].publish(Float64(data=float(value)))
+
+    def wait_for_state(self, count: int, timeout: float) -> bool:
+        """Until more than ``count`` states have arrived (False after ``timeout`` wall seconds)."""
+        return self.spin_until(lambda: len(self.states) > count, timeout)
+
+    def publish_setpoint(self, value: float) -> None:
+        self.setpoint_pub.publish(Float64(data=float(value)))
 
     def close(self) -> None:
-        import rclpy
-
         if self.context.ok():
             self.executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
@@ -305,10 +195,10 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
     if sc.config_path is not None:
         sim_args += ["-p", f"config:={sc.config_path}"]
     sim_args += ["-p", f"set:={_ros_list(sc.overrides + ['top_drive.initial_speed_cmd=0'])}"]
-    for name in ("top_drive/torque_cmd", "top_drive/speed_cmd", "hook_load_cmd"):
+    for name in COMMAND_TOPICS:
         sim_args += ["-r", f"{name}:=cil/{name}"]
     ctl_cmd = controller_command(controller, sc, rate)
-    name = controller if isinstance(controller, str) and controller in OUR_CONTROLLERS else " ".join(ctl_cmd)
+    name = controller if isinstance(controller, str) and controller in CONTROLLERS else " ".join(ctl_cmd)
     env_ctl = dict(env, DRILL_SIM_CONFIG=str(sc.config_path or ""), DRILL_SIM_SET="\n".join(sc.overrides),
                    DRILL_SIM_RATE=f"{rate:g}")
     sim_log, ctl_log = open(work / "sim_node.log", "wb"), open(work / "controller.log", "wb")  # noqa: SIM115
@@ -320,19 +210,19 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
     try:
         # order matters for determinism: the controller's command publisher must be matched to
         # the harness before the rig's first (latched) state reaches the controller
-        harness = _Harness(domain)
+        harness = HarnessNode(domain)
         sp = sc.setpoint(0.0)
-        harness.setpoint_pub.publish(harness.Float64(data=sp))
+        harness.publish_setpoint(sp)
         ctl = subprocess.Popen(ctl_cmd, stdout=ctl_log, stderr=subprocess.STDOUT, env=env_ctl)
         if not harness.spin_until(lambda: harness.command_publishers() > 0 or ctl.poll() is not None, START_TIMEOUT):
-            raise CilError(f"the controller created no top_drive/torque_cmd or speed_cmd publisher within "
-                           f"{START_TIMEOUT:g} s\n{_tail(work / 'controller.log')}")
+            raise HarnessError(f"the controller created no top_drive/torque_cmd or speed_cmd publisher within "
+                               f"{START_TIMEOUT:g} s\n{_tail(work / 'controller.log')}")
         harness.spin_until(lambda: harness.setpoint_pub.get_subscription_count() > 0, 5.0)  # optional for externals
         sim = subprocess.Popen(sim_args, stdout=sim_log, stderr=subprocess.STDOUT, env=env)
         if not harness.spin_until(lambda: harness.states, START_TIMEOUT):
-            raise CilError(f"sim_node did not publish its initial state\n{_tail(work / 'sim_node.log')}")
+            raise HarnessError(f"sim_node did not publish its initial state\n{_tail(work / 'sim_node.log')}")
         if not harness.spin_until(lambda: all(p.get_subscription_count() > 0 for p in harness.out.values()), 30):
-            raise CilError("sim_node's remapped command inputs did not connect")
+            raise HarnessError("sim_node's remapped command inputs did not connect")
         hook = None
         formation = list(sc.formation)
         period = 1.0 / rate
@@ -362,7 +252,7 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
             new_sp = sc.setpoint(nxt)
             if new_sp != sp:
                 sp = new_sp
-                harness.setpoint_pub.publish(harness.Float64(data=sp))
+                harness.publish_setpoint(sp)
             wanted = sc.schedule.commands_at(t_now).get(HOOK_LOAD)
             count = len(harness.states)
             if wanted is not None and wanted != hook:
@@ -370,17 +260,18 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
                 harness.send("hook_load_cmd", hook)  # instead of this answer: the last torque holds 1 period
             else:
                 harness.send(topic, value)
-            if not harness.spin_until(lambda: len(harness.states) > count, 30):
-                raise CilError(f"sim_node did not advance at t = {t_now:.3f} s\n{_tail(work / 'sim_node.log')}")
+            if not harness.wait_for_state(count, 30):
+                raise HarnessError(f"sim_node did not advance at t = {t_now:.3f} s\n{_tail(work / 'sim_node.log')}")
         if failure:
             end = min(total, t_now + after_failure)
-            while _stamp(harness.states[-1]) < end - 1e-9:
-                periods = max(1, min(10, int(round((end - _stamp(harness.states[-1])) * rate))))
-                reply = harness.call(harness.step_client, harness.Step.Request(periods=periods))
+            while t_now < end - 1e-9:
+                periods = max(1, min(10, int(round((end - t_now) * rate))))
+                reply = harness.call(harness.step_client, Step.Request(periods=periods))
                 if not reply.success:
-                    raise CilError(f"~/step failed: {reply.message}")
+                    raise HarnessError(f"~/step failed: {reply.message}")
+                t_now = reply.time  # the node's time: its states may still be on the way to us
+            harness.spin_until(lambda: _stamp(harness.states[-1]) >= t_now - 1e-9, 10.0)
             harness.spin_until(lambda: any("TRIPPED" in w for w in harness.watchdog), 3.0)
-            t_now = _stamp(harness.states[-1])
         watchdog = list(harness.watchdog)
     finally:
         _terminate(ctl, 10.0)
@@ -389,7 +280,7 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
         _terminate(sim, 30.0)  # SIGTERM first: the node closes its bag
         sim_log.close()
         ctl_log.close()
-    scores = _scores(bag, sc.score_from if sc.score_from < t_now else 0.0)  # a short run: scored whole
+    scores = score_recording(bag, sc.score_from if sc.score_from < t_now else 0.0)  # a short run: scored whole
     return CilResult(name, str(sc.path), bag, t_now, scores, failure, watchdog,
                      _tail(work / "controller.log"))
 
@@ -399,21 +290,6 @@ def _tail(path: Path, n: int = 3000) -> str:
         return path.read_text(errors="replace")[-n:]
     except OSError:
         return ""
-
-
-def table(results: list[CilResult]) -> str:
-    """Scores side by side (first column: the first result, e.g. the baseline)."""
-    head = ["score", *[r.controller for r in results]]
-    rows = [head]
-    for key in SCORE_KEYS:
-        rows.append([f"{key} [{SCORE_UNITS[key]}]", *[f"{r.scores[key]:.4g}" for r in results]])
-    widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
-    lines = ["  ".join(cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths)))
-             for row in rows]
-    for r in results:
-        if r.failure:
-            lines.append(f"{r.controller}: {r.failure}; watchdog: {r.watchdog[-1] if r.watchdog else 'not reported'}")
-    return "\n".join(lines)
 
 
 def _terminate(proc: subprocess.Popen | None, grace: float) -> None:

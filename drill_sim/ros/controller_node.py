@@ -23,7 +23,6 @@
 from __future__ import annotations
 
 import math
-import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -35,10 +34,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
 
+from drill_sim_msgs.msg import DrillState
+
 from drill_sim import config as cfg
-from drill_sim.controllers import CONTROLLERS, Controller, Measurement, make
-from drill_sim.errors import DrillSimError
+from drill_sim.controllers import Controller, Measurement, make
+from drill_sim.errors import ConfigError, DrillSimError
 from drill_sim.ros.settings import default_config_path
+from drill_sim.shutdown import stop_on_signals
 
 STATE_TOPIC = "drill/state"
 SETPOINT_TOPIC = "top_drive/speed_setpoint"
@@ -47,7 +49,7 @@ SETPOINT_TOPIC = "top_drive/speed_setpoint"
 class ControllerNode(Node):
     def __init__(self, default_controller: str = "stiff_pi", **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "controller"), **kwargs)
-        p = {
+        p: dict[str, Any] = {
             "controller": self.declare_parameter("controller", default_controller).value,
             "config": self.declare_parameter("config", "").value,
             "set": self.declare_parameter("set", [""]).value,
@@ -60,16 +62,13 @@ class ControllerNode(Node):
             "silent_at": self.declare_parameter("silent_at", -1.0).value,
         }
         if p["trigger"] not in ("state", "timer"):
-            raise DrillSimError(f"trigger: {p['trigger']!r} is not state or timer")
+            raise ConfigError(f"trigger: {p['trigger']!r} is not state or timer")
         if not p["rate"] > 0:
-            raise DrillSimError(f"rate: {p['rate']!r} must be > 0")
+            raise ConfigError(f"rate: {p['rate']!r} must be > 0")
         path = Path(p["config"]) if p["config"] else default_config_path()
         config = cfg.load(path, [s for s in p["set"] if s.strip()])
         f_s = p["stick_slip_frequency"] or None
-        try:
-            self.controller: Controller = make(p["controller"], config, f_s)
-        except ValueError as err:
-            raise DrillSimError(str(err)) from None
+        self.controller: Controller = make(p["controller"], config, f_s)
         self.period = 1.0 / p["rate"]
         self.setpoint = float(p["speed_setpoint"])
         self.downhole = bool(p["downhole_rpm"])
@@ -77,8 +76,6 @@ class ControllerNode(Node):
         self.exit_code: int | None = None
         self._last_state: Any = None
         self._last_time: float | None = None
-        from drill_sim_msgs.msg import DrillState
-
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -111,7 +108,7 @@ class ControllerNode(Node):
         command = self.controller.update(m, dt)
         if command.torque is not None:
             self.torque_pub.publish(Float64(data=float(command.torque)))
-        else:
+        elif command.speed is not None:
             self.speed_pub.publish(Float64(data=float(command.speed)))
 
     def _on_state(self, state: Any) -> None:
@@ -131,26 +128,27 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None, default_controller: str = "stiff_pi") -> int:
+    """Entry point of the controller nodes; exit code 2 on a bad parameter, 1 from ``fail_at``."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda s, f: stop.append(s))
     node: ControllerNode | None = None
     code = 0
-    try:
-        node = ControllerNode(default_controller)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop and rclpy.ok() and node.exit_code is None:
-            executor.spin_once(timeout_sec=0.05)
-        code = node.exit_code or 0
-    except DrillSimError as err:
-        print(f"controller: error: {err}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with stop_on_signals() as stop:
+        try:
+            node = ControllerNode(default_controller)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop.requested and rclpy.ok() and node.exit_code is None:
+                executor.spin_once(timeout_sec=0.05)
+            code = node.exit_code or 0
+        except DrillSimError as err:
+            print(f"controller: error: {err}", file=sys.stderr)
+            code = 2
+        except KeyboardInterrupt:
+            code = 130
+        finally:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code
 
 
@@ -165,8 +163,6 @@ main_stiff_pi = _entry("stiff_pi")
 main_soft_torque = _entry("soft_torque")
 main_soft_speed = _entry("soft_speed")
 main_ztorque = _entry("ztorque")
-
-assert set(CONTROLLERS) == {"stiff_pi", "soft_torque", "soft_speed", "ztorque"}
 
 if __name__ == "__main__":
     sys.exit(main())

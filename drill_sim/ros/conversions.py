@@ -1,21 +1,20 @@
 """Outputs → rclpy messages (the live counterpart of :mod:`drill_sim.io.messages`).
 
 :mod:`drill_sim.io.messages` builds *rosbags* message objects for the recorder; a publisher
-needs the *rosidl-generated* classes instead, so the same field mapping is repeated here for
-those classes (same names, same conventions: ``bit/wrench`` is frame ``bit`` with
-``force.z = wob`` and ``torque.z = tob``, header stamps are simulated time).
+needs the *rosidl-generated* classes instead. Both take their field values from the same
+mappings (:func:`~drill_sim.io.messages.drill_state_fields`,
+:func:`~drill_sim.io.messages.lateral_station_fields`) and follow the same conventions:
+``bit/wrench`` is frame ``bit`` with ``force.z = wob`` and ``torque.z = tob``, header stamps
+are simulated time.
 
-``drill_sim_msgs`` (DrillState, LateralState, Step) is a separately built interface package;
-:func:`custom_messages` returns ``None`` when it is not importable so that the node can still
-run with the stock-type topics only.
+``drill_sim_msgs`` (DrillState, LateralState, Step) is built from ``msg_defs/`` by
+``scripts/install_msgs.sh`` (or colcon); the node needs it.
 """
 
 from __future__ import annotations
 
-from types import ModuleType
-from typing import Any
-
 from builtin_interfaces.msg import Time
+from drill_sim_msgs.msg import DrillState, LateralState, LateralStation
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
@@ -23,16 +22,6 @@ from std_msgs.msg import Float64, Header, String
 from drill_sim.io import topics as t
 from drill_sim.io.messages import drill_state_fields, lateral_station_fields, seconds_to_ns
 from drill_sim.outputs import Outputs
-
-
-def custom_messages() -> tuple[ModuleType, ModuleType] | None:
-    """``(drill_sim_msgs.msg, drill_sim_msgs.srv)`` or ``None`` if the package is not built."""
-    try:
-        import drill_sim_msgs.msg as msg
-        import drill_sim_msgs.srv as srv
-    except ImportError:
-        return None
-    return msg, srv
 
 
 def stamp(time_s: float) -> Time:
@@ -66,18 +55,18 @@ def wrench(out: Outputs) -> WrenchStamped:
     )
 
 
-def drill_state(msg: ModuleType, out: Outputs) -> Any:
-    """``drill_sim_msgs/DrillState`` from the sample; ``msg`` is ``drill_sim_msgs.msg``."""
-    return msg.DrillState(header=header(out.time), **drill_state_fields(out))
+def drill_state(out: Outputs) -> DrillState:
+    """``drill_sim_msgs/DrillState`` from the sample."""
+    return DrillState(header=header(out.time), **drill_state_fields(out))
 
 
-def lateral_state(msg: ModuleType, out: Outputs) -> Any:
+def lateral_state(out: Outputs) -> LateralState:
     """``drill_sim_msgs/LateralState``: one ``LateralStation`` per sensor station."""
-    stations = [msg.LateralStation(**fields) for fields in lateral_station_fields(out)]
-    return msg.LateralState(header=header(out.time), stations=stations)
+    stations = [LateralStation(**fields) for fields in lateral_station_fields(out)]
+    return LateralState(header=header(out.time), stations=stations)
 
 
-def scalar_messages(out: Outputs) -> dict[str, Any]:
+def scalar_messages(out: Outputs) -> dict[str, Float64 | WrenchStamped]:
     """The stock-type output messages of one sample, keyed by relative topic name."""
     return {
         t.BIT_RPM.name: float64(out.bit_rpm),

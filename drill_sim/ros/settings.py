@@ -9,28 +9,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.node import Node
 
 from drill_sim import config as cfg
-from drill_sim.errors import ConfigError
-from drill_sim.io.errors import BagError
+from drill_sim.errors import ConfigError, InstallError
 from drill_sim.io.resources import config_dir
+from drill_sim.stepping.watchdog import WatchdogAction
 
 
 class Mode(str, Enum):
     REALTIME = "realtime"  # paced to the wall clock
     FAST = "fast"  # as fast as possible, /clock published
     LOCKSTEP = "lockstep"  # one control period per ~/step or per command
-
-
-class WatchdogAction(str, Enum):
-    HOLD = "hold"  # keep the last command
-    RAMP_DOWN = "ramp_down"  # ramp the speed command to 0
 
 
 @dataclass(frozen=True)
@@ -54,20 +50,20 @@ def default_config_path() -> Path | None:
     """``config/default.yaml`` of this install, or None (then the built-in defaults apply)."""
     try:
         path = config_dir() / "default.yaml"
-    except BagError:
+    except InstallError:
         return None
     return path if path.is_file() else None
 
 
 def default_record_path(now: datetime | None = None) -> Path:
-    stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
+    stamp = (now or datetime.now(UTC)).strftime("%Y%m%dT%H%M%SZ")
     return Path("runs") / f"sim_node-{stamp}.mcap"
 
 
 def declare(node: Node) -> NodeSettings:
     """Declare the node parameters and return them checked; raises ConfigError on a bad value."""
     s, d, i = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING_ARRAY
-    get = {
+    get: dict[str, Any] = {
         "config": node.declare_parameter("config", "", _read_only("rig YAML; empty: config/default.yaml", s)),
         "set": node.declare_parameter("set", [""], _read_only("key=value overrides applied at start", i)),
         "mode": node.declare_parameter("mode", "realtime", _read_only("realtime | fast | lockstep", s)),

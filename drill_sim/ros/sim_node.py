@@ -34,7 +34,6 @@ bag is closed with its index and ``metadata.yaml``. A second signal aborts at on
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
 from dataclasses import replace
@@ -48,6 +47,8 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray
+from drill_sim_msgs.msg import DrillState, LateralState
+from drill_sim_msgs.srv import Step
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -55,7 +56,6 @@ from std_srvs.srv import Trigger
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError, SolverError
 from drill_sim.io import topics as t
-from drill_sim.io.errors import BagError
 from drill_sim.io.messages import seconds_to_ns
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
@@ -63,11 +63,11 @@ from drill_sim.ros import diagnostics as diag
 from drill_sim.ros import settings as st
 from drill_sim.ros.commands import CommandInputs
 from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
-from drill_sim.ros.timing import RateMeter, RealtimeClock, StepTimes
-from drill_sim.ros.watchdog import Watchdog
 from drill_sim.outputs import Outputs
-from drill_sim.stepping.run import StopRequest
+from drill_sim.shutdown import StopRequest, stop_on_signals
 from drill_sim.stepping.simulator import Simulator
+from drill_sim.stepping.timing import RateMeter, RealtimeClock, StepTimes
+from drill_sim.stepping.watchdog import Watchdog
 
 NODE_NAME = "sim_node"
 DIAGNOSTICS_PERIOD_S = 1.0  # wall clock
@@ -92,7 +92,6 @@ class SimNode(Node):
         self.control_steps = max(1, int(round(control / dt)))
         self.mode = self.settings.mode
         self._offset = 0.0  # node time = offset + simulated time
-        self._custom = conv.custom_messages()
         self.recorder = self._open_recorder(config)
         self.step_times = StepTimes()
         self.rate = RateMeter(0.0)
@@ -108,11 +107,7 @@ class SimNode(Node):
         self.inputs = CommandInputs(self, lambda: self.sim, self.now_s, self.recorder, self._on_command)
         self.parameters = RuntimeParameters(self, self.sim, self._config_changed)
         self.create_service(Trigger, "~/reset", self._on_reset)
-        if self._custom is not None:
-            self.create_service(self._custom[1].Step, "~/step", self._on_step)
-        else:
-            self.get_logger().warning("drill_sim_msgs is not importable: drill/state, lateral/state and ~/step are "
-                                      "disabled (build it with scripts/install_msgs.sh)")
+        self.create_service(Step, "~/step", self._on_step)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._publish(self._last_outputs)  # the initial state, t = 0
         if self.mode is st.Mode.REALTIME:
@@ -145,11 +140,8 @@ class SimNode(Node):
             for name in (t.BIT_RPM.name, t.BIT_WOB.name, t.BIT_TOB.name, t.TOP_DRIVE_SPEED.name,
                          t.TOP_DRIVE_TORQUE.name, t.HOOK_LOAD.name, t.BIT_WRENCH.name)
         }
-        self._state_pub = self._lateral_pub = None
-        if self._custom is not None:
-            msg = self._custom[0]
-            self._state_pub = self.create_publisher(msg.DrillState, t.DRILL_STATE_TOPIC.name, state)
-            self._lateral_pub = self.create_publisher(msg.LateralState, t.LATERAL_STATE_TOPIC.name, out)
+        self._state_pub = self.create_publisher(DrillState, t.DRILL_STATE_TOPIC.name, state)
+        self._lateral_pub = self.create_publisher(LateralState, t.LATERAL_STATE_TOPIC.name, out)
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", out)
         self._config_pub = self.create_publisher(String, t.CONFIG.name, latched)
         self._config_pub.publish(conv.string(cfg.dump(self.sim.config)))
@@ -169,20 +161,16 @@ class SimNode(Node):
     def _publish(self, out: Outputs, record: bool = True) -> None:
         if self._clock_pub is not None:
             self._clock_pub.publish(conv.clock(out.time))
-        messages = conv.scalar_messages(out)
+        messages: dict[str, Any] = dict(conv.scalar_messages(out))
         for name, msg in messages.items():
             self._scalar_pubs[name].publish(msg)
-        if self._custom is not None:
-            messages[t.LATERAL_STATE_TOPIC.name] = conv.lateral_state(self._custom[0], out)
-            messages[t.DRILL_STATE_TOPIC.name] = conv.drill_state(self._custom[0], out)
-            self._lateral_pub.publish(messages[t.LATERAL_STATE_TOPIC.name])
-            self._state_pub.publish(messages[t.DRILL_STATE_TOPIC.name])
-        if record and self.recorder is not None:
-            if self._custom is not None:  # what was published, serialised once in C
-                self.recorder.write_serialized(seconds_to_ns(out.time),
-                                               [(name, serialize_message(msg)) for name, msg in messages.items()])
-            else:
-                self.recorder.write_outputs(out)
+        messages[t.LATERAL_STATE_TOPIC.name] = lateral = conv.lateral_state(out)
+        messages[t.DRILL_STATE_TOPIC.name] = state = conv.drill_state(out)
+        self._lateral_pub.publish(lateral)
+        self._state_pub.publish(state)
+        if record and self.recorder is not None:  # what was published, serialised once in C
+            self.recorder.write_serialized(seconds_to_ns(out.time),
+                                           [(name, serialize_message(msg)) for name, msg in messages.items()])
         self.published += 1
         self._awaiting_command = True
 
@@ -287,7 +275,6 @@ class SimNode(Node):
         before = self.now_s()
         self.sim.reset()
         self._offset = before + self.publish_period
-        self.watchdog.rebase(0.0)
         self.failing = False
         if self.realtime is not None:
             self.realtime.restart(self.sim.state.steps)
@@ -304,7 +291,7 @@ class SimNode(Node):
         else:
             response.success, response.message = self.advance_control_periods(int(request.periods))
         response.time = self.now_s()
-        response.state = conv.drill_state(self._custom[0], self._last_outputs)
+        response.state = conv.drill_state(self._last_outputs)
         return response
 
     def _publish_diagnostics(self) -> None:
@@ -351,39 +338,36 @@ def spin(node: SimNode, executor: SingleThreadedExecutor, stop: StopRequest) -> 
     """Run the node until a stop signal or an external shutdown."""
     executor.add_node(node)
     if node.mode is st.Mode.FAST:
-        while stop.signum is None and rclpy.ok():
+        while not stop.requested and rclpy.ok():
             node.advance_period()
             executor.spin_once(timeout_sec=0)  # commands, services, the diagnostics timer
     else:
-        while stop.signum is None and rclpy.ok():
+        while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point ``sim_node``: ``sim_node --ros-args -p mode:=lockstep -p set:="['a.b=1']"``."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopRequest()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, stop)
     node: SimNode | None = None
     code = 0
-    try:
-        node = SimNode()
-        executor = SingleThreadedExecutor()
-        spin(node, executor, stop)
-        if stop.signum is not None:
-            node.get_logger().info(f"stopping on signal {stop.signum}")
-    except (DrillSimError, BagError) as err:
-        print(f"sim_node: error: {err}", file=sys.stderr)
-        code = 2
-    except KeyboardInterrupt:
-        code = 130
-    finally:
-        if node is not None:
-            node.close()
-            node.get_logger().info(node.health_summary())
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with stop_on_signals() as stop:  # also while the bag is closed: a second signal aborts
+        try:
+            node = SimNode()
+            spin(node, SingleThreadedExecutor(), stop)
+            if stop.requested:
+                node.get_logger().info(f"stopping on signal {stop.signum}")
+        except DrillSimError as err:
+            print(f"sim_node: error: {err}", file=sys.stderr)
+            code = 2
+        except KeyboardInterrupt:
+            code = 130
+        finally:
+            if node is not None:
+                node.close()
+                node.get_logger().info(node.health_summary())
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code
 
 

@@ -1,1 +1,57 @@
-"""stepping."""
+"""Time stepping: the simulator, command schedules, the headless loop, the command watchdog, pacing.
+
+| module | holds |
+| --- | --- |
+| :mod:`.simulator` | :class:`Simulator`: HHT-α steps of the physics model, commands in, :class:`~drill_sim.outputs.Outputs` out |
+| :mod:`.schedule` | :class:`Schedule`: setpoints against simulated time (YAML/CSV) |
+| :mod:`.run` | :func:`run_headless` and the :class:`Sink` it writes through; :class:`RunResult`, :class:`Samples` |
+| :mod:`.watchdog` | :class:`Watchdog`: what the rig does when its controller goes silent |
+| :mod:`.timing` | wall-clock pacing and its figures: :class:`RealtimeClock`, :class:`StepTimes`, :class:`RateMeter` |
+
+Nothing here imports ROS; attributes load on first use (:mod:`drill_sim._lazy`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from drill_sim._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .run import RunResult, Samples, Sink, run_headless
+    from .schedule import Schedule, Setpoint
+    from .simulator import RUNTIME_KEYS, Simulator
+    from .timing import RateMeter, RealtimeClock, StepTimes
+    from .watchdog import Watchdog, WatchdogAction
+
+__all__ = [
+    "RUNTIME_KEYS",
+    "RateMeter",
+    "RealtimeClock",
+    "RunResult",
+    "Samples",
+    "Schedule",
+    "Setpoint",
+    "Simulator",
+    "Sink",
+    "StepTimes",
+    "Watchdog",
+    "WatchdogAction",
+    "run_headless",
+]
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "RUNTIME_KEYS": ".simulator",
+    "RateMeter": ".timing",
+    "RealtimeClock": ".timing",
+    "RunResult": ".run",
+    "Samples": ".run",
+    "Schedule": ".schedule",
+    "Setpoint": ".schedule",
+    "Simulator": ".simulator",
+    "Sink": ".run",
+    "StepTimes": ".timing",
+    "Watchdog": ".watchdog",
+    "WatchdogAction": ".watchdog",
+    "run_headless": ".run",
+})

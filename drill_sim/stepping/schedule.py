@@ -37,9 +37,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-
 from drill_sim.config import Config, read_yaml
 from drill_sim.errors import ScheduleError
+from drill_sim.units import rpm_to_rad_s
 
 SPEED = "top_drive_speed"
 RPM = "top_drive_rpm"
@@ -51,7 +51,6 @@ CHANNELS: dict[str, str] = {SPEED: "rad/s", RPM: "rev/min", TORQUE: "N·m", HOOK
 #: Channels that cannot be negative.
 _NON_NEGATIVE = (SPEED, RPM, HOOK_LOAD)
 _KEYS = ("time", "ramp", *CHANNELS)
-_RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 
 
 @dataclass(frozen=True)
@@ -166,7 +165,7 @@ class Schedule:
                 if key in _NON_NEGATIVE and value < 0:
                     raise ScheduleError(f"{where}.{key}: {value:g} {CHANNELS[key]} is negative")
                 channel = SPEED if key == RPM else key
-                si = value * _RPM_TO_RAD_S if key == RPM else value
+                si = rpm_to_rad_s(value) if key == RPM else value
                 setpoints.append(Setpoint(i, time, channel, si, ramp))
         return cls(setpoints, source)
 

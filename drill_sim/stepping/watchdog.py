@@ -10,19 +10,29 @@ the current top-drive speed first, so the drive decelerates under its speed loop
 
 from __future__ import annotations
 
+from enum import Enum
+from typing import TYPE_CHECKING
+
 from drill_sim.config import DriveMode
-from drill_sim.ros.settings import WatchdogAction
-from drill_sim.stepping.simulator import Simulator
+
+if TYPE_CHECKING:
+    from drill_sim.stepping.simulator import Simulator
+
+
+class WatchdogAction(str, Enum):
+    HOLD = "hold"  # keep the last command
+    RAMP_DOWN = "ramp_down"  # ramp the speed command to 0
 
 
 class Watchdog:
+    """Trips after ``timeout`` simulated seconds without a valid command (0: never), then acts."""
+
     def __init__(self, timeout: float, action: WatchdogAction, ramp_rate: float) -> None:
-        self.timeout = timeout
+        self.timeout = timeout  # [s] of simulated time
         self.action = action
-        self.ramp_rate = ramp_rate
+        self.ramp_rate = ramp_rate  # [rad/s²] of the speed command while ramping down
         self._last_command: float | None = None
         self.tripped = False
-        self.trips = 0
 
     @property
     def enabled(self) -> bool:
@@ -33,11 +43,6 @@ class Watchdog:
         self._last_command = time
         self.tripped = False
 
-    def rebase(self, offset: float) -> None:
-        """The simulator was reset: keep the silence measured on the node clock."""
-        if self._last_command is not None:
-            self._last_command -= offset
-
     def update(self, sim: Simulator, time: float, elapsed: float) -> bool:
         """Call once per period of ``elapsed`` s ending at ``time``; True when it trips now."""
         if not self.enabled or self._last_command is None:
@@ -45,7 +50,6 @@ class Watchdog:
         newly = False
         if not self.tripped and time - self._last_command > self.timeout:
             self.tripped, newly = True, True
-            self.trips += 1
             if self.action is WatchdogAction.RAMP_DOWN and sim.commands().mode is DriveMode.TORQUE:
                 speed = sim.outputs().top_drive_speed
                 sim.set_speed_command(min(max(speed, 0.0), sim.config.top_drive.max_speed))

@@ -1,17 +1,44 @@
-"""Broken and foreign bags: one clear line (exit 2), or a working analysis for std_msgs-only bags."""
+"""A run's signals from any bag: ours (metrics equal the in-memory run's), std_msgs-only, foreign, broken.
+
+Broken and foreign bags give one clear line through the CLI (exit 2).
+"""
 
 from __future__ import annotations
 
 import json
-import shutil
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from drill_sim.analysis import rundata, windows
 from drill_sim.cli.main import main
 from drill_sim.io.messages import typestore
+from drill_sim.units import rad_s_to_rpm
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == pytest.approx(b, rel=1e-12, abs=1e-12)
+
+
+def test_bag_metrics_equal_in_memory_metrics(recorded) -> None:
+    bag, result, cfg = recorded
+    from_bag = windows.analyze(rundata.from_bag(bag), window=1.0)
+    in_memory = windows.analyze(rundata.from_samples(result.samples, cfg), window=1.0)
+    lateral = {"peak_radial", "peak_contact_force", "contact_fraction"}  # Samples hold no lateral data
+    for key, value in in_memory.whole.items():
+        if key not in lateral:
+            assert _same(from_bag.whole[key], value), key
+    assert len(from_bag.windows) == len(in_memory.windows) == 5
+    for wb, wm in zip(from_bag.windows, in_memory.windows):
+        assert all(_same(wb[k], wm[k]) for k in wm), (wb, wm)
+    assert len(from_bag.stations) == cfg.output.stations
+    assert np.isfinite(from_bag.whole["mse"])  # bit radius from the recorded config
+    assert from_bag.run.threshold == cfg.output.stick_speed
 
 
 def write_bag(path: Path, topics: dict[str, tuple[str, list]], dt: float = 0.01) -> Path:
@@ -30,7 +57,7 @@ def _stick_slip_rpm(n: int = 2000) -> list[float]:
     t = np.arange(n) * 0.01
     phase = np.mod(t, 4.0)
     rad_s = np.where(phase < 1.0, 0.0, 6.0 * (1.0 - np.abs(2.0 * (phase - 1.0) / 3.0 - 1.0)))
-    return list(rad_s * 60 / (2 * np.pi))
+    return list(rad_s_to_rpm(rad_s))
 
 
 def _error(capsys, argv: list[str]) -> str:

@@ -1,17 +1,44 @@
-"""The drill-sim subcommands end to end (subprocess), on a short string."""
+"""The drill-sim subcommands end to end, and user errors: one line `drill-sim: error: ...`, exit 2."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
+import subprocess
+import sys
 from pathlib import Path
 
-from test_cli_errors import ROOT, drill_sim
+import pytest
+from rigs import ROOT
 
+from drill_sim.cli.main import main
+from drill_sim.config import load
 from drill_sim.io import OUTPUT_TOPICS, read_bag
+from drill_sim.physics.modal import modal_analysis
 
 SHORT = ("--config", str(ROOT / "config/default.yaml"), "--set", "sections.0.length=200")
 
 
+def drill_sim(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "drill_sim", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=120)
+
+
+def _assert_one_line_error(proc: subprocess.CompletedProcess[str], *needles: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("drill-sim: error: ")
+    assert "Traceback" not in proc.stderr
+    for needle in needles:
+        assert needle in lines[0]
+
+
+# ------------------------------------------------------------------------------------ commands
+
+
+@pytest.mark.slow
 def test_run_writes_a_bag_and_prints_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "short.mcap"
     schedule = ROOT / "config/schedules/wob_step.yaml"
@@ -22,11 +49,13 @@ def test_run_writes_a_bag_and_prints_the_summary(tmp_path: Path) -> None:
     for label in ("simulated time", "wall time", "real-time factor", "bit speed min/mean/max", "rpm",
                   "stick time", "output"):
         assert label in text
-    assert "0.500 s" in text and str(tmp_path / "short") in text
+    assert "0.500 s" in text and str(tmp_path / "short") in text and "51 at 100 Hz" in text
     bag = read_bag(out)
     for topic in OUTPUT_TOPICS:
         assert len(bag[topic.name]) == 51
     assert bag["top_drive/speed_cmd"].value.tolist() == [6.0]
+    speed = bag["drill/state"]["bit_speed"]
+    assert f"{speed.min():.3f} / {speed.mean():.3f} / {speed.max():.3f} rad/s" in text  # the recorded samples
 
     again = drill_sim("run", *SHORT, "--duration", "0.1", "--out", str(out), "--no-progress")
     assert again.returncode == 2 and "exists and is not empty" in again.stderr
@@ -36,6 +65,7 @@ def test_run_writes_a_bag_and_prints_the_summary(tmp_path: Path) -> None:
     assert "was complete" in recovered.stdout
 
 
+@pytest.mark.slow
 def test_run_default_output_name(tmp_path: Path) -> None:
     proc = drill_sim("run", *SHORT, "--duration", "0.05", "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -43,27 +73,120 @@ def test_run_default_output_name(tmp_path: Path) -> None:
     assert len(bags) == 1 and bags[0].name.startswith("default-") and bags[0].name.endswith("Z")
 
 
-def test_modes_json_and_table() -> None:
-    proc = drill_sim("modes", *SHORT, "--count", "2", "--json")
-    assert proc.returncode == 0, proc.stderr
-    modes = json.loads(proc.stdout)
+def test_modes_json_and_table_report_the_library_modes(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["modes", *SHORT, "--count", "2", "--json"]) == 0
+    modes = json.loads(capsys.readouterr().out)
+    expected = modal_analysis(load(SHORT[1], [SHORT[3]]), count=2)
+    assert [(m["kind"], m["frequency_hz"]) for m in modes] == [(m.kind, pytest.approx(m.frequency)) for m in expected]
     assert {m["kind"] for m in modes} == {"axial", "torsional", "lateral"}
-    frequencies = [m["frequency_hz"] for m in modes]
-    assert frequencies == sorted(frequencies) and frequencies[0] > 0
     for m in modes:
-        assert abs(m["critical_rpm"] - 60 * m["frequency_hz"]) < 1e-9 * m["critical_rpm"]
         assert abs(sum(m["energy_fractions"].values()) - 1.0) < 1e-6
-    table = drill_sim("modes", *SHORT, "--count", "1")
-    assert table.returncode == 0 and "blade-pass rpm" in table.stdout
-    assert len(table.stdout.splitlines()) == 2 + 3
+    assert main(["modes", *SHORT, "--count", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "blade-pass rpm" in lines[0] and len(lines) == 2 + 3
+    assert [line.split()[1] for line in lines[2:]] == [m.kind for m in modal_analysis(load(SHORT[1], [SHORT[3]]), 1)]
 
 
-def test_params_markdown() -> None:
-    proc = drill_sim("params", "--markdown")
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.splitlines()
+def test_params_markdown(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params", "--markdown"]) == 0
+    lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "| key | symbol | unit | default | meaning |"
     assert any(line.startswith("| `material.youngs_modulus` | E | Pa | 2.1e+11 |") for line in lines)
     assert all(line.count("|") - line.count("\\|") == 6 for line in lines)
-    plain = drill_sim("params")
-    assert plain.returncode == 0 and "top_drive.initial_speed_cmd" in plain.stdout
+    assert main(["params"]) == 0
+    assert "top_drive.initial_speed_cmd" in capsys.readouterr().out
+
+
+def test_analyze_table_json_csv_plots_and_report(recorded, tmp_path, capsys) -> None:
+    bag, _, _ = recorded
+    plots, html = tmp_path / "plots", tmp_path / "r.html"
+    assert main(["analyze", str(bag), "--window", "1", "--plot", str(plots), "--report", str(html),
+                 "--json", str(tmp_path / "m.json"), "--csv", str(tmp_path / "m.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "stick-slip severity" in out and "rolling windows of 1 s" in out and "whirl" in out
+    assert {p.name for p in plots.glob("*.png")} == {"speeds.png", "wob_tob.png", "surface_torque.png",
+                                                      "spectrogram.png", "orbits.png"}
+    page = html.read_text()
+    assert page.count("data:image/png;base64,") == 5 and "stick-slip severity" in page
+    doc = json.loads((tmp_path / "m.json").read_text())
+    assert doc["runs"][0]["whole"]["duration"] == pytest.approx(3.0)
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "m.csv").read_text())))
+    assert {r["scope"] for r in rows} == {"whole", "station", "window"}
+    assert main(["analyze", str(bag), "--json"]) == 0  # JSON on stdout, nothing else
+    assert json.loads(capsys.readouterr().out)["definitions"]["severity"].startswith("(max - min)")
+
+
+def test_analyze_two_bags_side_by_side(recorded, tmp_path, capsys) -> None:
+    bag, _, _ = recorded
+    assert main(["analyze", str(bag), str(bag), "--json", "--window", "1"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    names = [r["name"] for r in doc["runs"]]
+    assert names == ["short", "short#2"]
+    sev = next(r for r in doc["comparison"] if r["metric"] == "wob_mean")
+    assert sev["delta_vs_first"]["short#2"] == 0.0
+    assert main(["analyze", str(bag), str(bag), "--plot", str(tmp_path / "p")]) == 0
+    assert "Δ short#2" in capsys.readouterr().out
+    assert (tmp_path / "p" / "short#2" / "speeds.png").is_file()
+
+
+# ------------------------------------------------------------------------------------ user errors
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "needles"),
+    [
+        ("top_drive:\n  inertai: 3\n", ("top_drive.inertai", "unknown key")),
+        ("sections:\n  - {length: 10, outer_diameter: 0.1, inner_diameter: 0.1}\n",
+         ("sections[0]", "inner_diameter")),
+        ("sections:\n  - {length: 10, outer_diameter: 0.3, inner_diameter: 0.1}\n",
+         ("sections[0].outer_diameter", "hole_diameter")),
+        ("well: [1, 2\n", ("not valid YAML",)),
+    ],
+)
+def test_bad_config_file(tmp_path: Path, yaml_text: str, needles: tuple[str, ...]) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml_text)
+    _assert_one_line_error(drill_sim("run", "--config", str(path), "--no-progress"), str(path), *needles)
+
+
+def test_missing_config_file(tmp_path: Path) -> None:
+    _assert_one_line_error(drill_sim("run", "--config", str(tmp_path / "nope.yaml")), "nope.yaml", "not found")
+
+
+@pytest.mark.parametrize(
+    ("override", "needles"),
+    [
+        ("top_drive.inertia", ("top_drive.inertia", "key=value")),
+        ("top_drive.intertia=3", ("top_drive.intertia", "unknown key")),
+        ("bit.blades=many", ("bit.blades",)),
+        ("sections.7.length=3", ("sections.7.length", "not an index")),
+    ],
+)
+def test_bad_set(override: str, needles: tuple[str, ...]) -> None:
+    _assert_one_line_error(drill_sim("modes", "--set", override), *needles)
+
+
+def test_bad_schedule(tmp_path: Path) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("commands:\n  - {time: 0, top_drive_speed: 3}\n  - {time: 1, top_drive_speeed: 4}\n")
+    _assert_one_line_error(
+        drill_sim("run", "--schedule", str(path), "--out", str(tmp_path / "x.mcap")),
+        "commands[1].top_drive_speeed", "unknown key",
+    )
+    assert not (tmp_path / "x").exists()  # refused before anything was recorded
+
+
+def test_a_bad_scenario_is_refused_before_any_process_starts(tmp_path: Path) -> None:
+    path = tmp_path / "scenario.yaml"
+    path.write_text("duration: -5\n")
+    _assert_one_line_error(drill_sim("cil", "--controller", "stiff_pi", "--scenario", str(path)),
+                           "duration", "must be a finite number > 0")
+
+
+def test_usage_errors_are_one_line_too() -> None:
+    _assert_one_line_error(drill_sim("run", "--duration", "-3"), "--duration")
+    _assert_one_line_error(drill_sim("frobnicate"), "invalid choice")
+
+
+def test_recover_of_a_missing_bag(tmp_path: Path) -> None:
+    _assert_one_line_error(drill_sim("bag", "recover", str(tmp_path / "none.mcap")), "no such recording")

@@ -12,13 +12,13 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
 
-from io_samples import make_outputs  # noqa: E402
+from io_samples import FLUSHED  # noqa: E402
+from rigs import make_outputs  # noqa: E402
 
 from drill_sim.io import BagRecorder  # noqa: E402
 
-FLUSHED = 200
 
 
 def _on_term(signum: int, frame: object) -> None:

@@ -1,38 +1,38 @@
-"""Synthetic Outputs samples shared by the io tests and their child processes."""
+"""The io tests' child recorder (io_child_writer.py): how far it gets before it is stopped."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
+from rigs import make_outputs
 
-from drill_sim.outputs import BitRegime, LateralStations, Outputs
+from drill_sim.io import read_bag
+
+HERE = Path(__file__).resolve().parent
+FLUSHED = 200  # samples io_child_writer.py writes and flushes before it says READY
 
 
-def make_outputs(i: int, n_stations: int = 5, dt: float = 0.01) -> Outputs:
-    """Sample ``i``: every field a distinct function of ``i`` so mix-ups show."""
-    st = np.arange(n_stations, dtype=float)
-    y = 1e-3 * np.sin(0.1 * i + st)
-    z = 1e-3 * np.cos(0.1 * i + st)
-    return Outputs(
-        time=i * dt,
-        bit_speed=10.0 + 0.1 * i,
-        bit_rpm=(10.0 + 0.1 * i) * 60 / (2 * np.pi),
-        wob=2.0e4 + i,
-        tob=1.5e3 - i,
-        surface_torque=2.0e3 + 0.5 * i,
-        top_drive_speed=12.0 + 0.01 * i,
-        top_drive_speed_cmd=12.5,
-        motor_torque=2.1e3 + 0.25 * i,
-        hook_load=1.0e5 - 3 * i,
-        depth_of_cut=1e-3 * (1 + 0.01 * i),
-        rop=5e-3 + 1e-6 * i,
-        bit_depth=1000.0 + 1e-4 * i,
-        regime=BitRegime(i % 4),
-        stuck=(i % 4) == BitRegime.STICK,
-        lateral=LateralStations(
-            axial_position=100.0 * (st + 1),
-            y=y,
-            z=z,
-            radial=np.hypot(y, z),
-            contact_force=np.where(st == 2, 50.0 + i, 0.0),
-        ),
+def run_until_ready(out: Path, mode: str) -> subprocess.Popen[str]:
+    """Start io_child_writer.py recording to ``out``; return once it has flushed FLUSHED samples."""
+    proc = subprocess.Popen(
+        [sys.executable, str(HERE / "io_child_writer.py"), str(out), mode],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
+    assert proc.stdout is not None
+    line = proc.stdout.readline()  # blocks until the child has flushed FLUSHED samples
+    assert line.strip() == f"READY {FLUSHED}", proc.stderr.read() if proc.stderr else line
+    time.sleep(0.3)  # let it write (and flush) some more
+    return proc
+
+
+def check_prefix(out: Path, minimum: int) -> int:
+    """The recording at ``out`` holds samples 0, 1, ... (at least ``minimum``); returns their count."""
+    state = read_bag(out)["drill/state"]
+    n = len(state)
+    assert n >= minimum
+    np.testing.assert_array_equal(state["wob"], [make_outputs(i).wob for i in range(n)])
+    return n

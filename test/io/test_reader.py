@@ -1,11 +1,11 @@
-"""Bad inputs give one-line BagErrors that say what is wrong."""
+"""Reading a recording: bad inputs give one-line BagErrors that say what is wrong."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-from io_samples import make_outputs
+from rigs import make_outputs
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -73,20 +73,3 @@ def test_unknown_type_and_missing_topic(tmp_path: Path) -> None:
         read_bag(path, ["drill/state"])
     with pytest.raises(BagError, match="no topic of a type this reader knows"):
         read_bag(path)
-
-
-def test_recorder_misuse(tmp_path: Path) -> None:
-    with BagRecorder(tmp_path / "a") as rec:
-        rec.write_outputs(make_outputs(0))
-        with pytest.raises(ValueError, match="not a command topic"):
-            rec.write_command("bit/wob", 0.0, 1.0)
-        with pytest.raises(KeyError, match="unknown drill_sim topic"):
-            rec.write_command("no/such", 0.0, 1.0)
-    with pytest.raises(BagError, match="not open"):
-        rec.write_outputs(make_outputs(1))
-    rec.close()  # idempotent
-    with pytest.raises(BagError, match="exists and is not empty"):
-        BagRecorder(tmp_path / "a").open()
-    with BagRecorder(tmp_path / "a", overwrite=True) as rec2:
-        rec2.write_outputs(make_outputs(5))
-    assert len(read_bag(tmp_path / "a")["drill/state"]) == 1

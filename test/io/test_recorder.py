@@ -1,20 +1,20 @@
-"""A recording reads back exactly what was written, and opens in the standard tools."""
+"""A recording reads back exactly what was written, opens in the standard tools, and survives SIGTERM."""
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from io_samples import make_outputs
+from io_samples import FLUSHED, check_prefix, run_until_ready
+from rigs import make_outputs
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from drill_sim.io import BagRecorder, qualify, read_bag, read_config, topics
-from drill_sim.io.messages import typestore
-from drill_sim.io.resources import msg_dir
-from drill_sim.outputs import BitRegime
+from drill_sim.io import BagError, BagRecorder, read_bag, read_config, topics
+from drill_sim.outputs import SCALAR_FIELDS, STATION_FIELDS
 
 N = 120
 CONFIG = "rig:\n  length: 1000.0\n"
@@ -52,12 +52,8 @@ def test_round_trip_drill_state(bag: Path) -> None:
     state = data["drill/state"]
     assert state.topic == "/drill/state"
     np.testing.assert_allclose(state.time, [s.time for s in samples], rtol=0, atol=1e-12)
-    for field in ("bit_speed", "bit_rpm", "wob", "tob", "surface_torque", "top_drive_speed",
-                  "top_drive_speed_cmd", "motor_torque", "hook_load", "depth_of_cut", "rop",
-                  "bit_depth"):
+    for field in SCALAR_FIELDS:
         np.testing.assert_array_equal(state[field], [getattr(s, field) for s in samples], field)
-    np.testing.assert_array_equal(state["regime"], [int(s.regime) for s in samples])
-    np.testing.assert_array_equal(state["stuck"], [s.stuck for s in samples])
     np.testing.assert_array_equal(state["stamp_ns"], state.time_ns)  # stamp = simulated time
 
 
@@ -72,7 +68,7 @@ def test_round_trip_scalars_lateral_wrench(bag: Path) -> None:
         assert len(data[name].time) == N
     lat = data["lateral/state"]
     assert lat["y"].shape == (N, 5)
-    for field in ("axial_position", "y", "z", "radial", "contact_force"):
+    for field in STATION_FIELDS:
         np.testing.assert_array_equal(lat[field], np.stack([getattr(s.lateral, field) for s in samples]))
     wrench = data["bit/wrench"]
     np.testing.assert_array_equal(wrench["force_z"], [s.wob for s in samples])
@@ -122,29 +118,12 @@ def test_mcap_reader_has_embedded_schemas(bag: Path) -> None:
         assert "rosbag2" in {m.name for m in reader.iter_metadata()}
 
 
-def test_custom_types_match_definitions() -> None:
-    store = typestore()
-    state = store.types[topics.DRILL_STATE]
-    assert {p.name: p.value for p in BitRegime} == {
-        "OFF_BOTTOM": state.REGIME_OFF_BOTTOM, "CUTTING": state.REGIME_CUTTING,
-        "STICK": state.REGIME_STICK, "SLIDING": state.REGIME_SLIDING,
-    }
-    assert sorted(p.name for p in msg_dir().glob("*.msg")) == [
-        "DrillState.msg", "LateralState.msg", "LateralStation.msg",
-    ]
-
-
-def test_topic_names_and_namespacing(tmp_path: Path) -> None:
-    assert qualify("bit/rpm") == "/bit/rpm"
-    assert qualify("bit/rpm", "rig1") == "/rig1/bit/rpm"
-    assert qualify("bit/rpm", "/rig1/") == "/rig1/bit/rpm"
-    assert qualify("/abs/name", "rig1") == "/abs/name"
-    assert all(not t.name.startswith("/") for t in topics.ALL_TOPICS)
-    assert len({t.name for t in topics.ALL_TOPICS}) == len(topics.ALL_TOPICS)
+def test_namespace_prefixes_every_topic(tmp_path: Path) -> None:
     with BagRecorder(tmp_path / "ns", namespace="rig1") as rec:
         rec.write_outputs(make_outputs(0))
     data = read_bag(tmp_path / "ns")
     assert data["rig1/drill/state"].topic == "/rig1/drill/state"
+    assert "drill/state" not in data
 
 
 def test_flush_interval_flushes_by_wall_clock(tmp_path: Path) -> None:
@@ -159,3 +138,32 @@ def test_flush_interval_flushes_by_wall_clock(tmp_path: Path) -> None:
         assert mcap.stat().st_size > size_before + 500  # a whole chunk went out
     finally:
         rec.close()
+
+
+def test_recorder_misuse(tmp_path: Path) -> None:
+    with BagRecorder(tmp_path / "a") as rec:
+        rec.write_outputs(make_outputs(0))
+        with pytest.raises(ValueError, match="not a command topic"):
+            rec.write_command("bit/wob", 0.0, 1.0)
+        with pytest.raises(KeyError, match="unknown drill_sim topic"):
+            rec.write_command("no/such", 0.0, 1.0)
+    with pytest.raises(BagError, match="not open"):
+        rec.write_outputs(make_outputs(1))
+    rec.close()  # idempotent
+    with pytest.raises(BagError, match="exists and is not empty"):
+        BagRecorder(tmp_path / "a").open()
+    with BagRecorder(tmp_path / "a", overwrite=True) as rec2:
+        rec2.write_outputs(make_outputs(5))
+    assert len(read_bag(tmp_path / "a")["drill/state"]) == 1
+
+
+def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
+    out = tmp_path / "term.mcap"
+    proc = run_until_ready(out, "term")
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=20) == 128 + signal.SIGTERM
+    directory = out.with_suffix("")
+    assert (directory / "metadata.yaml").is_file()  # closed cleanly: no recover needed
+    n = check_prefix(out, FLUSHED + 1)
+    assert read_config(out) == "mode: term\n"
+    assert n > FLUSHED

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
-from io_samples import make_outputs
+from io_samples import FLUSHED, check_prefix, run_until_ready
+from rigs import make_outputs
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from drill_sim.io import BagError, BagRecorder, read_bag, recover
+from drill_sim.io import BagError, BagRecorder, read_bag, read_config
 from drill_sim.io.recover import main as recover_main
+from drill_sim.io.recover import recover
 
 CHUNKS = 6
 PER_CHUNK = 20
@@ -93,3 +97,20 @@ def test_recover_errors(tmp_path: Path) -> None:
     with pytest.raises(BagError, match="not an MCAP"):
         recover(tmp_path / "junk.mcap")
     shutil.rmtree(tmp_path / "empty")
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="POSIX only")
+def test_sigkill_keeps_what_was_flushed(tmp_path: Path) -> None:
+    out = tmp_path / "kill.mcap"
+    proc = run_until_ready(out, "kill")
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=20)
+    directory = out.with_suffix("")
+    assert not (directory / "metadata.yaml").exists()
+    with pytest.raises(BagError, match="truncated"):
+        read_bag(out)
+    res = recover(out)
+    assert res.truncated
+    n = check_prefix(out, FLUSHED)
+    assert n > FLUSHED  # the 50 ms flushes after READY made it too
+    assert read_config(out) == "mode: kill\n"

@@ -74,10 +74,41 @@ def test_pinned_pinned_span_matches_timoshenko_theory(make_uniform_string) -> No
     assert abs(euler[2] / expected[2] - 1) > 2 * TOLERANCE, "the case must tell Timoshenko from Euler-Bernoulli"
 
 
-def test_default_rig_lists_labelled_modes_with_exciting_speeds() -> None:
-    modes = modal_analysis(config.Config(), count=3)
+def torsional_transfer_frequencies(cfg: config.Config, count: int) -> np.ndarray:
+    """Exact torsional frequencies [Hz] of a stack of uniform sections (wave solution per section).
+
+    Top: the drive inertia J_td on the speed loop's spring K_i; bottom: the bit inertia J_b. In a
+    section θ = A cos kx + B sin kx, k = ω/c, and the torque T = GI_p θ' carries (θ, T) across it
+    by the transfer matrix [[cos kL, sin kL/(GI_p k)], [−GI_p k sin kL, cos kL]]. The top node's
+    balance gives T(0) = (K_i − ω²J_td) θ(0), the bit's T(L) = ω²J_b θ(L).
+    """
+    mat = cfg.material
+    sections = [(s.length, Section(s.outer_diameter, s.inner_diameter, mat.youngs_modulus, mat.poisson_ratio,
+                                   mat.density)) for s in cfg.sections]
+
+    def residual(f: float) -> float:
+        w = 2 * math.pi * f
+        theta, torque = 1.0, cfg.top_drive.speed_ki - w**2 * cfg.top_drive.inertia
+        for length, sec in sections:
+            k, gip = w / sec.torsional_wave_speed, sec.torsional_stiffness
+            theta, torque = (theta * math.cos(k * length) + torque * math.sin(k * length) / (gip * k),
+                             -theta * gip * k * math.sin(k * length) + torque * math.cos(k * length))
+        return torque - w**2 * cfg.bit.inertia * theta
+
+    grid = np.linspace(1e-3, 5.0, 20001)
+    values = np.array([residual(f) for f in grid])
+    roots = [brentq(residual, a, b) for a, b, fa, fb in zip(grid, grid[1:], values, values[1:]) if fa * fb < 0]
+    return np.array(roots[:count])
+
+
+def test_default_rig_torsional_modes_match_the_wave_solution_of_its_sections() -> None:
+    """The default rig: three sections, the drive's K_i and J_td on top, the bit inertia below.
+
+    Kinds are labelled by energy; the first three torsional frequencies agree with the exact
+    solution within the stated 0.5 % (observed 1e-6 to 3e-5: 10 m elements resolve a 3 km quarter wave).
+    """
+    cfg = config.Config()
+    modes = modal_analysis(cfg, count=3)
     assert {m.kind for m in modes} == {"axial", "torsional", "lateral"}
-    torsional = [m for m in modes if m.kind == "torsional"][0]
-    assert 0.1 < torsional.frequency < 1.0  # a 3 km string's first torsional mode is a few seconds long
-    assert torsional.critical_rpm == pytest.approx(60 * torsional.frequency)
-    assert torsional.blade_pass_rpm == pytest.approx(60 * torsional.frequency / 5)
+    assert all(m.energy_fractions[m.kind] > 0.99 for m in modes)
+    assert frequencies(modes, "torsional", 3) == pytest.approx(torsional_transfer_frequencies(cfg, 3), rel=TOLERANCE)

@@ -1,6 +1,6 @@
 """A minimal external controller (not ours): answers every drill/state with a speed command.
 
-Run by test_controllers_cil.py as ``python external_speed_controller.py 4.0`` through
+Run by test_cil.py as ``python external_speed_controller.py 4.0`` through
 ``drill-sim cil --controller COMMAND``: it only uses rclpy and the rig's topics.
 """
 

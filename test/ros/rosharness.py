@@ -8,9 +8,7 @@ Every wait has a deadline and a message saying what did not happen, plus the nod
 
 from __future__ import annotations
 
-import os
 import random
-import signal
 import subprocess
 import sys
 import time
@@ -25,16 +23,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from drill_sim.ros.cil import ros_env
+
 SIM_NODE = Path(sys.executable).parent / "sim_node"
 SHORT = ["sections.0.length=200", "top_drive.initial_speed_cmd=0"]
 START_TIMEOUT = 30.0
-
-
-def ros_env(domain: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    return env
 
 
 class NodeProcess:

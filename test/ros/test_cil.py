@@ -1,4 +1,4 @@
-"""Controllers in the loop: sim_node (lockstep) + a controller process + the cil harness.
+"""Controllers in the loop: sim_node (lockstep) + a controller process + the cil harness (drill_sim.ros.cil).
 
 The stick-slip scenario is the default rig with a 1.5 km string at 3 rad/s
 (config/scenarios/stick_slip.yaml); the numbers measured here are quoted in the README.
@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rigs import ROOT
+
 from drill_sim.io.reader import read_bag
 from drill_sim.ros.cil import run
-from drill_sim.testing import cil_run  # noqa: F401  (the fixture a user's CI would use)
 
-ROOT = Path(__file__).resolve().parents[2]
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STICK_SLIP = ROOT / "config" / "scenarios" / "stick_slip.yaml"
 EXTERNAL = Path(__file__).with_name("external_speed_controller.py")
 
@@ -85,6 +86,7 @@ def test_a_silent_controller_is_reported_and_the_watchdog_shows_in_the_bag(tmp_p
 
 
 def test_an_external_controller_given_as_a_command_line_works(cil_run) -> None:
+    """Through the ``cil_run`` fixture of the drill_sim pytest plugin, as a user's CI would."""
     r = cil_run(f"{sys.executable} {EXTERNAL} 4.0", STICK_SLIP, duration=4.0)
     assert r.failure is None, r.failure + r.log
     assert r.duration == pytest.approx(4.0)

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 
 import pytest
+from rigs import make_outputs
+
+pytestmark = pytest.mark.ros
 
 # Before anything starts DDS: stay on this machine and off other tests' domains.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -106,24 +110,20 @@ def test_publish_subscribe_drill_state_between_two_nodes(ros_context):
     assert got.header.stamp.sec == 42 and got.regime == DrillState.REGIME_CUTTING
 
 
-def test_step_service_round_trip(ros_context):
-    executor, make_node = ros_context
-    server_node, client_node = make_node("step_server"), make_node("step_client")
+def test_rclpy_and_the_recorder_agree_on_the_wire() -> None:
+    """What the node publishes (rclpy's C serialiser, the colcon-built type) is what a bag reader decodes
+    with the typestore built from msg_defs, and the other way round: the built package is not stale."""
+    from rclpy.serialization import deserialize_message, serialize_message
 
-    def step(request: Step.Request, response: Step.Response) -> Step.Response:
-        periods = request.periods or 1
-        response.success = True
-        response.message = f"advanced {periods} periods"
-        response.time = 0.01 * periods
-        response.state.bit_speed = float(periods)
-        return response
+    from drill_sim.io import topics
+    from drill_sim.io.messages import deserialize, drill_state_msg, serialize
+    from drill_sim.outputs import SCALAR_FIELDS
+    from drill_sim.ros.conversions import drill_state
 
-    server_node.create_service(Step, "step", step)
-    client = client_node.create_client(Step, "step")
-    _spin_until(executor, client.service_is_ready)
-
-    future = client.call_async(Step.Request(periods=0))
-    _spin_until(executor, future.done)
-    result = future.result()
-    assert result.success and result.message == "advanced 1 periods"
-    assert result.time == pytest.approx(0.01) and result.state.bit_speed == 1.0
+    out = replace(make_outputs(5), time=12.5)
+    from_rclpy = deserialize(serialize_message(drill_state(out)), topics.DRILL_STATE)
+    from_rosbags = deserialize_message(serialize(drill_state_msg(out), topics.DRILL_STATE), DrillState)
+    for name in SCALAR_FIELDS:
+        assert getattr(from_rclpy, name) == getattr(from_rosbags, name) == getattr(out, name), name
+    assert (from_rclpy.header.stamp.sec, from_rclpy.header.stamp.nanosec) == (12, 500_000_000)
+    assert list(DrillState.get_fields_and_field_types()) == ["header", *SCALAR_FIELDS]

@@ -1,4 +1,4 @@
-"""``drill-sim replay`` republishes every recorded message with its timing (needs rclpy + drill_sim_msgs).
+"""``drill-sim replay`` (drill_sim.ros.player) republishes every recorded message with its timing.
 
 Tolerance: each message arrives within 50 ms of its recorded offset from the first message
 (scaled by --rate), by the middleware's receive stamps in a subscriber on a private ROS domain.
@@ -16,11 +16,9 @@ from pathlib import Path
 
 import pytest
 
-import rclpy  # noqa: E402,F401  (the replay needs ROS 2, which the test setup installs)
-import drill_sim_msgs.msg  # noqa: E402,F401
+from drill_sim.io.reader import read_bag
 
-from drill_sim.io.reader import read_bag  # noqa: E402
-
+pytestmark = pytest.mark.ros
 TOLERANCE = 0.05  # s
 
 
@@ -33,6 +31,7 @@ def _receiver(times: list[float]):
     return callback
 
 
+@pytest.mark.slow
 def test_replay_republishes_every_message_on_time(recorded, tmp_path) -> None:
     import rclpy
     from drill_sim_msgs.msg import DrillState, LateralState
@@ -55,7 +54,7 @@ def test_replay_republishes_every_message_on_time(recorded, tmp_path) -> None:
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     got: dict[str, list[float]] = defaultdict(list)
-    for name, s in series.items():
+    for name in series:
         latched = name == "drill_sim/config"
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

@@ -23,9 +23,12 @@ from std_srvs.srv import Trigger
 import drill_sim_msgs.msg as drill_msgs  # built by scripts/install_msgs.sh, part of the test setup
 import drill_sim_msgs.srv as drill_srvs
 
-from rosharness import Controller, NodeProcess  # noqa: E402
+from rosharness import Controller, NodeProcess
 
-from drill_sim.io.recover import recover  # noqa: E402
+from drill_sim.io.recover import recover
+from drill_sim.outputs import SCALAR_FIELDS
+
+pytestmark = pytest.mark.ros
 
 LOCKSTEP = {"mode": "lockstep"}
 STATE = "drill/state"
@@ -56,9 +59,7 @@ def _answer(ctl: Controller, topic: str, value: float) -> None:
 
 
 def _fields(state) -> tuple:
-    return (state.header.stamp.sec, state.header.stamp.nanosec, state.bit_speed, state.wob, state.tob,
-            state.surface_torque, state.top_drive_speed, state.top_drive_speed_cmd, state.motor_torque,
-            state.hook_load, state.depth_of_cut, state.rop, state.bit_depth, state.regime, state.stuck)
+    return (state.header.stamp.sec, state.header.stamp.nanosec, *(getattr(state, f) for f in SCALAR_FIELDS))
 
 
 def test_speed_command_turns_the_bit(start_node, controller_for) -> None:
@@ -101,7 +102,7 @@ def test_two_lockstep_runs_are_identical(start_node, controller_for) -> None:
     second = _lockstep_run(start_node, controller_for, "second")
     assert len(first) == len(second) == 82
     assert first == second
-    assert first[-1][6] > 0.5  # the drive did turn: not a trivially identical pair of rests
+    assert first[-1][2 + SCALAR_FIELDS.index("top_drive_speed")] > 0.5  # the drive turned: not two identical rests
 
 
 def test_bad_commands_are_refused_and_the_node_keeps_publishing(start_node, controller_for) -> None:

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
+
+from rigs import SHORT
 
 from drill_sim import config
 from drill_sim.errors import ConfigError
 from drill_sim.stepping.simulator import Simulator
 
-SHORT = ["sections.0.length=200"]
 
 
 @pytest.fixture
@@ -25,12 +29,24 @@ def test_harder_rock_raises_the_torque_on_bit(sim: Simulator) -> None:
     assert sim.outputs().tob > 1.2 * before
 
 
+def buoyed_weight(cfg: config.Config) -> float:
+    """g Σ L (ρ_s A_s + ρ_f A_i − ρ_f A_o) of the horizontal string [N]: steel plus bore mud less displaced mud."""
+    rho_f = cfg.mud.density
+    return cfg.well.gravity * sum(
+        s.length * (cfg.material.density * math.pi / 4 * (s.outer_diameter**2 - s.inner_diameter**2)
+                    - rho_f * math.pi / 4 * s.outer_diameter**2 + rho_f * math.pi / 4 * s.inner_diameter**2)
+        for s in cfg.sections)
+
+
 def test_heavier_mud_rebuilds_the_model_and_keeps_the_state(sim: Simulator) -> None:
     sim.advance(1.0)
-    time, weight = sim.time, sim.model.node_buoyed_weight.sum()
+    time, q, v = sim.time, sim.state.q.copy(), sim.state.v.copy()
+    assert sim.model.node_buoyed_weight.sum() == pytest.approx(buoyed_weight(sim.config), rel=1e-9)
     sim.retune(["mud.density=1500"])
     assert sim.time == time
-    assert sim.model.node_buoyed_weight.sum() < weight  # more buoyancy
+    np.testing.assert_array_equal(sim.state.q, q)  # the string is where it was ...
+    np.testing.assert_array_equal(sim.state.v, v)
+    assert sim.model.node_buoyed_weight.sum() == pytest.approx(buoyed_weight(sim.config), rel=1e-9)  # ... lighter
     sim.advance(0.5)
     sim.reset()  # the initial equilibrium now under the new mud
     assert sim.time == 0.0 and sim.config.mud.density == 1500
@@ -46,8 +62,15 @@ def test_heavier_mud_rebuilds_the_model_and_keeps_the_state(sim: Simulator) -> N
     ],
 )
 def test_bad_updates_are_refused_and_change_nothing(sim: Simulator, update: list[str], message: str) -> None:
+    twin = Simulator(sim.config)  # the same rig, never asked to change
+    sim.advance(0.2)
+    twin.advance(0.2)
     before = sim.config
     with pytest.raises(ConfigError, match=message):
         sim.retune(update)
     assert sim.config is before
-    sim.advance(0.1)
+    sim.advance(0.3)
+    twin.advance(0.3)
+    np.testing.assert_array_equal(sim.state.q, twin.state.q)  # refused: the run goes on exactly as without it
+    np.testing.assert_array_equal(sim.state.v, twin.state.v)
+    assert sim.outputs().tob == twin.outputs().tob

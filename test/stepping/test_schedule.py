@@ -6,12 +6,11 @@ import math
 from pathlib import Path
 
 import pytest
+from rigs import ROOT
 
 from drill_sim.config import load
 from drill_sim.errors import ScheduleError
 from drill_sim.stepping.schedule import Schedule
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _schedule(tmp_path: Path, text: str, name: str = "s.yaml") -> Schedule:
