@@ -46,6 +46,7 @@ setup(
     description="Real-time finite-element drillstring simulator (MCAP recording, ROS 2 node)",
     python_requires=">=3.11",
     packages=find_packages(exclude=["test", "test.*"]),
+    package_data={PACKAGE: ["py.typed"]},  # PEP 561: the package ships its type hints
     cmdclass={"build_py": BuildPyWithShare},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -74,7 +75,8 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        "test": ["pytest", "colcon-common-extensions", "pyarrow"],  # colcon: test_colcon_build; pyarrow: parquet export
+        # hypothesis: hostile inputs; colcon: test_colcon_build; pyarrow: parquet export; ruff, mypy: scripts/test.sh
+        "test": ["pytest", "hypothesis", "colcon-common-extensions", "pyarrow", "ruff", "mypy", "types-PyYAML"],
         "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
     },
     zip_safe=False,
@@ -90,5 +92,8 @@ setup(
             "soft_speed = drill_sim.ros.controller_node:main_soft_speed",
             "ztorque = drill_sim.ros.controller_node:main_ztorque",
         ],
+        # the cil_run fixture for any pytest run in an environment with drill_sim installed; the
+        # name is the module's, so `-p drill_sim.testing` (pyproject addopts) loads it only once
+        "pytest11": ["drill_sim.testing = drill_sim.testing"],
     },
 )
