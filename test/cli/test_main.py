@@ -35,6 +35,13 @@ def _assert_one_line_error(proc: subprocess.CompletedProcess[str], *needles: str
         assert needle in lines[0]
 
 
+def _error(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.CompletedProcess[str]:
+    """``drill-sim ARGS`` in this process, as the completed process it would be."""
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["drill-sim", *args], code, out, err)
+
+
 # ------------------------------------------------------------------------------------ commands
 
 
@@ -74,9 +81,9 @@ def test_run_default_output_name(tmp_path: Path) -> None:
 
 
 def test_modes_json_and_table_report_the_library_modes(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["modes", *SHORT, "--count", "2", "--json"]) == 0
+    expected = modal_analysis(load(SHORT[1], [SHORT[3]]), count=1)
+    assert main(["modes", *SHORT, "--count", "1", "--json"]) == 0
     modes = json.loads(capsys.readouterr().out)
-    expected = modal_analysis(load(SHORT[1], [SHORT[3]]), count=2)
     assert [(m["kind"], m["frequency_hz"]) for m in modes] == [(m.kind, pytest.approx(m.frequency)) for m in expected]
     assert {m["kind"] for m in modes} == {"axial", "torsional", "lateral"}
     for m in modes:
@@ -84,7 +91,7 @@ def test_modes_json_and_table_report_the_library_modes(capsys: pytest.CaptureFix
     assert main(["modes", *SHORT, "--count", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert "blade-pass rpm" in lines[0] and len(lines) == 2 + 3
-    assert [line.split()[1] for line in lines[2:]] == [m.kind for m in modal_analysis(load(SHORT[1], [SHORT[3]]), 1)]
+    assert [(line.split()[1], line.split()[2]) for line in lines[2:]] == [(m.kind, f"{m.frequency:.4g}") for m in expected]
 
 
 def test_params_markdown(capsys: pytest.CaptureFixture[str]) -> None:
@@ -97,6 +104,7 @@ def test_params_markdown(capsys: pytest.CaptureFixture[str]) -> None:
     assert "top_drive.initial_speed_cmd" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # matplotlib figures
 def test_analyze_table_json_csv_plots_and_report(recorded, tmp_path, capsys) -> None:
     bag, _, _ = recorded
     plots, html = tmp_path / "plots", tmp_path / "r.html"
@@ -116,6 +124,7 @@ def test_analyze_table_json_csv_plots_and_report(recorded, tmp_path, capsys) -> 
     assert json.loads(capsys.readouterr().out)["definitions"]["severity"].startswith("(max - min)")
 
 
+@pytest.mark.slow  # matplotlib figures
 def test_analyze_two_bags_side_by_side(recorded, tmp_path, capsys) -> None:
     bag, _, _ = recorded
     assert main(["analyze", str(bag), str(bag), "--json", "--window", "1"]) == 0
@@ -143,13 +152,14 @@ def test_analyze_two_bags_side_by_side(recorded, tmp_path, capsys) -> None:
         ("well: [1, 2\n", ("not valid YAML",)),
     ],
 )
-def test_bad_config_file(tmp_path: Path, yaml_text: str, needles: tuple[str, ...]) -> None:
+def test_bad_config_file(tmp_path: Path, capsys, yaml_text: str, needles: tuple[str, ...]) -> None:
     path = tmp_path / "bad.yaml"
     path.write_text(yaml_text)
-    _assert_one_line_error(drill_sim("run", "--config", str(path), "--no-progress"), str(path), *needles)
+    _assert_one_line_error(_error(capsys, "run", "--config", str(path), "--no-progress"), str(path), *needles)
 
 
 def test_missing_config_file(tmp_path: Path) -> None:
+    """In a real process too: exit status 2 and one line, no traceback."""
     _assert_one_line_error(drill_sim("run", "--config", str(tmp_path / "nope.yaml")), "nope.yaml", "not found")
 
 
@@ -162,31 +172,31 @@ def test_missing_config_file(tmp_path: Path) -> None:
         ("sections.7.length=3", ("sections.7.length", "not an index")),
     ],
 )
-def test_bad_set(override: str, needles: tuple[str, ...]) -> None:
-    _assert_one_line_error(drill_sim("modes", "--set", override), *needles)
+def test_bad_set(capsys, override: str, needles: tuple[str, ...]) -> None:
+    _assert_one_line_error(_error(capsys, "modes", "--set", override), *needles)
 
 
-def test_bad_schedule(tmp_path: Path) -> None:
+def test_bad_schedule(tmp_path: Path, capsys) -> None:
     path = tmp_path / "s.yaml"
     path.write_text("commands:\n  - {time: 0, top_drive_speed: 3}\n  - {time: 1, top_drive_speeed: 4}\n")
     _assert_one_line_error(
-        drill_sim("run", "--schedule", str(path), "--out", str(tmp_path / "x.mcap")),
+        _error(capsys, "run", "--schedule", str(path), "--out", str(tmp_path / "x.mcap")),
         "commands[1].top_drive_speeed", "unknown key",
     )
     assert not (tmp_path / "x").exists()  # refused before anything was recorded
 
 
-def test_a_bad_scenario_is_refused_before_any_process_starts(tmp_path: Path) -> None:
+def test_a_bad_scenario_is_refused_before_any_process_starts(tmp_path: Path, capsys) -> None:
     path = tmp_path / "scenario.yaml"
     path.write_text("duration: -5\n")
-    _assert_one_line_error(drill_sim("cil", "--controller", "stiff_pi", "--scenario", str(path)),
+    _assert_one_line_error(_error(capsys, "cil", "--controller", "stiff_pi", "--scenario", str(path)),
                            "duration", "must be a finite number > 0")
 
 
-def test_usage_errors_are_one_line_too() -> None:
-    _assert_one_line_error(drill_sim("run", "--duration", "-3"), "--duration")
-    _assert_one_line_error(drill_sim("frobnicate"), "invalid choice")
+def test_usage_errors_are_one_line_too(capsys) -> None:
+    _assert_one_line_error(drill_sim("run", "--duration", "-3"), "--duration")  # a real process
+    _assert_one_line_error(_error(capsys, "frobnicate"), "invalid choice")
 
 
-def test_recover_of_a_missing_bag(tmp_path: Path) -> None:
-    _assert_one_line_error(drill_sim("bag", "recover", str(tmp_path / "none.mcap")), "no such recording")
+def test_recover_of_a_missing_bag(tmp_path: Path, capsys) -> None:
+    _assert_one_line_error(_error(capsys, "bag", "recover", str(tmp_path / "none.mcap")), "no such recording")

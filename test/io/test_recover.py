@@ -65,6 +65,7 @@ def test_truncated_file_is_repaired(tmp_path: Path) -> None:
         assert summary is not None and summary.statistics.message_count == res.messages
 
 
+@pytest.mark.slow
 def test_cut_at_every_point_recovers_a_prefix(tmp_path: Path) -> None:
     src = _chunked_bag(tmp_path / "full")
     counts = []

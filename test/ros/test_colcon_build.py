@@ -12,6 +12,7 @@ fails under CI. Takes about 1.5 minutes on 2 cores.
 from __future__ import annotations
 
 import os
+import select
 import shutil
 import signal
 import subprocess
@@ -22,6 +23,8 @@ from pathlib import Path
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+#: Wall seconds for the installed node to start the rig: its numba cache is cold (a new install path).
+STARTUP_TIMEOUT = 180.0
 REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 COLCON = VENV / "bin" / "colcon"
@@ -110,12 +113,27 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
          "-p", "set:=['sections.0.length=200']"],
         cwd=tmp_path, env=run_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        time.sleep(8.0)
-        assert node.poll() is None, node.communicate()[0][-3000:]
+        started = _read_until(node, "lockstep mode", STARTUP_TIMEOUT)  # it got as far as starting the rig
+        assert node.poll() is None and "lockstep mode" in started, started[-3000:]
         node.send_signal(signal.SIGTERM)
-        output = node.communicate(timeout=30)[0]
+        output = started + node.communicate(timeout=30)[0]
     finally:
         if node.poll() is None:
             node.kill()
     assert node.returncode == 0, output[-3000:]
-    assert "lockstep mode" in output, output[-3000:]  # it got as far as starting the rig
+    assert "stopping on signal 15" in output, output[-3000:]
+
+
+def _read_until(proc: subprocess.Popen[str], marker: str, timeout: float) -> str:
+    """The process's output up to the line holding ``marker`` (or its exit, or the timeout)."""
+    assert proc.stdout is not None
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.5)
+        if ready:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if marker in line or not line:
+                break
+    return "".join(lines)

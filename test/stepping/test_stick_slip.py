@@ -23,6 +23,7 @@ from drill_sim import config
 from drill_sim.analysis import metrics
 from drill_sim.stepping.simulator import Simulator
 
+pytestmark = pytest.mark.slow
 LOW, HIGH = 3.0, 9.0  # drive speeds [rad/s]
 SETTLED = 20.0  # s: after the first break-loose of the string
 PERIOD_TOLERANCE, PEAK_TOLERANCE = 0.01, 0.02
