@@ -1,4 +1,11 @@
-"""Errors a user can cause, each carrying a one-line message that names the problem."""
+"""Every error drill_sim reports to a user: one root, one subclass per cause.
+
+Each carries a one-line message that names the problem (the key, the entry, the file, the
+time), so an edge (the CLI, the ROS nodes) catches :class:`DrillSimError` alone, prints the
+message and exits 2; anything else is a bug and keeps its traceback. Subpackages add their own
+subclasses beside their code (:class:`drill_sim.io.errors.BagError`,
+:class:`drill_sim.cil.scenario.ScenarioError`).
+"""
 
 from __future__ import annotations
 
@@ -23,6 +30,10 @@ class CommandError(DrillSimError):
     """A command value (NaN, infinite, negative, beyond limits) that is refused."""
 
 
+class InstallError(DrillSimError):
+    """A data file the install should ship (.msg definitions, stock configs) is not where it looks."""
+
+
 class SolverError(DrillSimError):
     """A time step failed; carries time, iterations, residual and the physical cause if one was found."""
 
@@ -43,4 +54,4 @@ class SolverError(DrillSimError):
 
 
 class StaticsError(DrillSimError):
-    """The static equilibrium a run starts from could not be found."""
+    """No static equilibrium (every run's initial state) was found; the message names why."""

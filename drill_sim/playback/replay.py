@@ -1,53 +1,60 @@
-"""``drill-sim replay``: republish a recording on ROS 2 with its original timing.
+"""Replaying a recording with its original timing, the ROS-free part: what to send, and when.
 
-Messages are published as the recorded CDR bytes (no decode/encode), each at
-``start + (log_time − first log time) / rate`` of the wall clock, with ``/clock`` carrying the
-log time before each new time stamp (run consumers with ``use_sim_time:=true``). The QoS of
-each publisher is the recorded offered QoS (reliability, durability: the config topic is
-transient-local, so a late subscriber still gets it). A topic whose message type has no
-Python package installed (``import <pkg>.msg`` fails) is skipped with one line on stderr.
-``delay`` seconds pass before the first message so subscribers can discover the publishers;
-``wait_subscribers`` (seconds, 0: off) first waits until every topic has a subscriber.
+:class:`Recording` opens a bag and lists its topics with the QoS they were recorded with
+(reliability, durability, depth; the config topic is always transient-local, so a late
+subscriber still gets it) and yields the raw CDR messages in log-time order. :class:`Pacer`
+releases them at ``start + (log_time − first log time) / rate`` of the wall clock and tracks
+how late each one was. :mod:`drill_sim.ros.player` puts the two on ROS 2 publishers
+(``drill-sim replay``). Every failure to read is a one-line :class:`~drill_sim.io.errors.BagError`.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
-import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
+from rosbags.highlevel import AnyReader
+
+from drill_sim.io import topics as t
 from drill_sim.io.errors import BagError
 from drill_sim.io.reader import resolve_bag
 
+#: (fully-qualified topic name, log time [ns], CDR bytes) of one recorded message.
+RawMessage = tuple[str, int, bytes]
 
-@dataclass
+
+@dataclass(frozen=True)
+class RecordedTopic:
+    """A topic of a recording and the QoS its publisher offered."""
+
+    name: str  # fully-qualified, as in the bag
+    msgtype: str
+    count: int  # messages recorded
+    reliable: bool
+    latched: bool  # transient-local durability
+    depth: int  # history depth for the replaying publisher
+
+
+@dataclass(frozen=True)
 class ReplayStats:
     published: int
     topics: list[str]
-    skipped: list[str]
+    skipped: list[str]  # topics whose message type is not installed
     lateness_max: float  # [s] worst wall-clock lateness of a publish vs its target
     duration: float  # [s] wall time of the replay (after the delay)
-    stopped: bool
+    stopped: bool  # stopped early by ``should_stop``
 
 
-def message_class(msgtype: str) -> Any:
-    """``pkg/msg/Type`` -> the rosidl Python class, or ``None`` if the package is not installed."""
-    pkg, _, name = msgtype.rpartition("/")
-    module_name = pkg.replace("/", ".")
-    try:
-        return getattr(importlib.import_module(module_name), name)
-    except (ImportError, AttributeError):
-        return None
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
-def _qos(conn: Any) -> Any:
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
+def _recorded_topic(conn: Any) -> RecordedTopic:
     profiles = getattr(getattr(conn, "ext", None), "offered_qos_profiles", None) or []
     reliable, latched, depth = True, False, 100
     if profiles:
@@ -55,132 +62,102 @@ def _qos(conn: Any) -> Any:
         reliable = getattr(q.reliability, "name", "RELIABLE") != "BEST_EFFORT"
         latched = getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
         depth = max(int(getattr(q, "depth", 10) or 10), 10) if latched else 100
-    if conn.topic.strip("/").endswith("drill_sim/config"):
+    if conn.topic.strip("/").endswith(t.CONFIG.name):
         latched = True
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
+    return RecordedTopic(conn.topic, conn.msgtype, int(getattr(conn, "msgcount", 0) or 0), reliable, latched, depth)
 
 
-def replay(
-    path: str | os.PathLike[str], rate: float = 1.0, topics: Iterable[str] | None = None, clock: bool = True,
-    delay: float = 1.0, linger: float = 0.5, warn: Callable[[str], None] | None = None,
-    should_stop: Callable[[], bool] | None = None, progress: bool = False, wait_subscribers: float = 0.0,
-) -> ReplayStats:
-    if not rate > 0:  # noqa: SIM201
-        raise BagError(f"--rate {rate}: must be positive")
-    warn = warn or (lambda text: print(f"drill-sim replay: {text}", file=sys.stderr))
-    p = resolve_bag(path)
-    from rosbags.highlevel import AnyReader
+class Recording:
+    """An open recording: its topics and its messages. A context manager (or call :meth:`close`)."""
 
-    try:
-        reader = AnyReader([p])
-        reader.open()
-    except Exception as exc:  # noqa: BLE001 - any failure to open is one line
-        text = " ".join(str(exc).split()) or type(exc).__name__
-        raise BagError(f"{p}: cannot open recording ({text}); if it was cut short try `drill-sim bag recover {p}`") from None
-    try:
-        return _replay_open(reader, p, rate, topics, clock, delay, linger, warn, should_stop, progress,
-                            wait_subscribers)
-    finally:
-        reader.close()
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path: Path = resolve_bag(path)
+        try:
+            self._reader = AnyReader([self.path])
+            self._reader.open()
+        except Exception as exc:  # noqa: BLE001 - any failure to open is one line
+            raise BagError(f"{self.path}: cannot open recording ({_one_line(exc)}); if it was cut short try "
+                           f"`drill-sim bag recover {self.path}`") from None
+        if not self._reader.connections:
+            self.close()
+            raise BagError(f"{self.path}: recording holds no topics")
 
+    def topics(self, wanted: Iterable[str] | None = None) -> list[RecordedTopic]:
+        """The recorded topics, or those named in ``wanted`` (relative or qualified names)."""
+        names = None if wanted is None else {name.strip("/") for name in wanted}
+        present = {c.topic.strip("/") for c in self._reader.connections}
+        if names is not None and names - present:
+            raise BagError(f"{self.path}: topics not in recording: {', '.join(sorted(names - present))}")
+        found: dict[str, RecordedTopic] = {}
+        for conn in self._reader.connections:
+            if (names is None or conn.topic.strip("/") in names) and conn.topic not in found:
+                found[conn.topic] = _recorded_topic(conn)
+        return list(found.values())
 
-def _replay_open(reader: Any, p: Path, rate: float, topics: Iterable[str] | None, clock: bool, delay: float,
-                 linger: float, warn: Callable[[str], None], should_stop: Callable[[], bool] | None,
-                 progress: bool, wait_subscribers: float = 0.0) -> ReplayStats:
-    wanted = None if topics is None else {name.strip("/") for name in topics}
-    if not reader.connections:
-        raise BagError(f"{p}: recording holds no topics")
-    present = {c.topic.strip("/") for c in reader.connections}
-    if wanted is not None and wanted - present:
-        raise BagError(f"{p}: topics not in recording: {', '.join(sorted(wanted - present))}")
-    conns, classes, skipped = [], {}, []
-    for conn in reader.connections:
-        if wanted is not None and conn.topic.strip("/") not in wanted:
-            continue
-        cls = message_class(conn.msgtype)
-        if cls is None:
-            skipped.append(conn.topic)
-            warn(f"skipping {conn.topic}: message type {conn.msgtype} is not installed")
-            continue
-        conns.append(conn)
-        classes[conn.id] = cls
-    if not conns:
-        raise BagError(f"{p}: no topic to replay (none selected, or none of an installed type)")
-
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
-    context = Context()
-    rclpy.init(context=context)
-    node = Node("drill_sim_replay", context=context)
-    try:
-        pubs = {}
-        by_topic: dict[str, Any] = {}
-        for conn in conns:
-            if conn.topic not in by_topic:
-                by_topic[conn.topic] = node.create_publisher(classes[conn.id], conn.topic, _qos(conn))
-            pubs[conn.id] = by_topic[conn.topic]
-        clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)) if clock else None
-        total = sum(int(getattr(c, "msgcount", 0) or 0) for c in conns)
-        bar = None
-        if progress and total:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total, unit="msg", desc="replay", leave=False)
-        if wait_subscribers > 0:  # until every topic has a subscriber (or the time is up)
-            deadline = time.monotonic() + wait_subscribers
-            while time.monotonic() < deadline and not all(pub.get_subscription_count() > 0 for pub in by_topic.values()):
-                time.sleep(0.05)
-        time.sleep(max(0.0, delay))
-        start = time.monotonic()
-        first_ns: int | None = None
-        last_clock: int | None = None
-        published, late, stopped = 0, 0.0, False
-        messages = reader.messages(connections=conns)
+    def messages(self, topics: Iterable[RecordedTopic]) -> Iterator[RawMessage]:
+        """The messages of ``topics`` in log-time order; a cut file ends them with a BagError."""
+        names = {topic.name for topic in topics}
+        conns = [c for c in self._reader.connections if c.topic in names]
+        published = 0
+        stream = self._reader.messages(connections=conns)
         while True:
             try:
-                conn, timestamp, data = next(messages)
+                conn, timestamp, data = next(stream)
             except StopIteration:
-                break
+                return
             except Exception as exc:  # noqa: BLE001 - a cut file ends the replay with one line
-                text = " ".join(str(exc).split()) or type(exc).__name__
-                raise BagError(f"{p}: truncated or corrupt recording after {published} messages ({text})") from None
-            if first_ns is None:
-                first_ns = timestamp
-            target = start + (timestamp - first_ns) * 1e-9 / rate
-            while True:
-                now = time.monotonic()
-                if now >= target:
-                    break
-                time.sleep(min(target - now, 0.05))
-                if should_stop is not None and should_stop():
-                    break
-            if should_stop is not None and should_stop():
-                stopped = True
-                break
-            late = max(late, time.monotonic() - target)
-            if clock_pub is not None and timestamp != last_clock:
-                sec, nsec = divmod(int(timestamp), 1_000_000_000)
-                msg = Clock()
-                msg.clock.sec, msg.clock.nanosec = sec, nsec
-                clock_pub.publish(msg)
-                last_clock = timestamp
-            pubs[conn.id].publish(bytes(data))
+                raise BagError(f"{self.path}: truncated or corrupt recording after {published} messages "
+                               f"({_one_line(exc)})") from None
             published += 1
-            if bar is not None and published % 500 == 0:
-                bar.update(published - bar.n)
-        if bar is not None:
-            bar.close()
-        elapsed = time.monotonic() - start
-        time.sleep(max(0.0, linger))  # let reliable writers deliver the tail before the node goes
-        return ReplayStats(published, sorted(by_topic), skipped, late, elapsed, stopped)
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+            yield conn.topic, int(timestamp), bytes(data)
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+class Pacer:
+    """Releases messages on the wall clock: the first at once, each later one ``Δt_log / rate`` after it.
+
+    While waiting it asks ``should_stop`` at least every 50 ms; a stop ends the stream
+    (:attr:`stopped`). ``clock``/``sleep`` are the wall clock (replaceable in tests).
+    """
+
+    POLL_S = 0.05
+
+    def __init__(self, rate: float, should_stop: Callable[[], bool] | None = None,
+                 clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep) -> None:
+        if not rate > 0:
+            raise BagError(f"--rate {rate}: must be positive")
+        self.rate = rate
+        self._should_stop = should_stop or (lambda: False)
+        self._clock, self._sleep = clock, sleep
+        self.start: float | None = None  # wall time of the first message
+        self.lateness_max = 0.0  # [s]
+        self.stopped = False
+
+    def paced(self, messages: Iterable[RawMessage]) -> Iterator[RawMessage]:
+        first_ns: int | None = None
+        for message in messages:
+            if first_ns is None:
+                first_ns, self.start = message[1], self._clock()
+            assert self.start is not None
+            target = self.start + (message[1] - first_ns) * 1e-9 / self.rate
+            while (now := self._clock()) < target and not self._should_stop():
+                self._sleep(min(target - now, self.POLL_S))
+            if self._should_stop():
+                self.stopped = True
+                return
+            self.lateness_max = max(self.lateness_max, self._clock() - target)
+            yield message
+
+    @property
+    def elapsed(self) -> float:
+        """Wall seconds since the first message (0 before it)."""
+        return 0.0 if self.start is None else self._clock() - self.start
