@@ -32,10 +32,7 @@ LAYERS: dict[str, int] = {
 }
 #: Distributions that are ROS 2 itself (rclpy and the message packages it generates code for).
 #: Known upward imports, each to be removed by the change it names (then this test fails until the entry goes).
-KNOWN_UPWARD = {
-    # issue 11, item 1 (lead): the kernels' parameter vector belongs to physics, not to the simulator
-    "drill_sim.physics.modal imports drill_sim.stepping.simulator",
-}
+KNOWN_UPWARD: set[str] = set()
 ROS_MODULES = {"rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "geometry_msgs", "diagnostic_msgs",
                "rosgraph_msgs", "builtin_interfaces", "drill_sim_msgs"}
 

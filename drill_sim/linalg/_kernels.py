@@ -14,10 +14,11 @@ import math
 
 import numba
 
-NB = dict(cache=True, nogil=True, fastmath=False)
+# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
+kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 
-@numba.njit(**NB)
+@kernel
 def band_rows_from_lapack(factor, out):
     """LAPACK lower band factor (pbtrf) → row layout used by :func:`band_cholesky_solve`."""
     bands, n = factor.shape
@@ -29,7 +30,7 @@ def band_rows_from_lapack(factor, out):
         out[i, bw] = 1.0 / out[i, bw]
 
 
-@numba.njit(**NB)
+@kernel
 def band_cholesky(ab, out):
     """Cholesky factor L (A = L Lᵀ) of a LAPACK lower band matrix into the row layout.
 
@@ -61,7 +62,7 @@ def band_cholesky(ab, out):
     return True
 
 
-@numba.njit(**NB)
+@kernel
 def band_cholesky_solve(rows, b):
     """Solve L Lᵀ x = b in place, L in row layout (the work of LAPACK pbtrs)."""
     n, bands = rows.shape
@@ -80,7 +81,7 @@ def band_cholesky_solve(rows, b):
             b[i - bw + m] -= rows[i, m] * x
 
 
-@numba.njit(**NB)
+@kernel
 def block_matvec_add(diagonal, neighbour, x, scale, out):
     """out += scale · A x with A as node blocks (see banded.to_blocks: NODE_PAIRS, NEIGHBOUR_PAIRS).
 
@@ -118,12 +119,12 @@ def block_matvec_add(diagonal, neighbour, x, scale, out):
             out[p + 4] += scale * (e[7] * w + e[9] * ty)
 
 
-@numba.njit(**NB)
+@kernel
 def _forward_row(rows, work, r):
     work[r] = (work[r] - rows[r, 0] * work[r - 3] - rows[r, 1] * work[r - 2] - rows[r, 2] * work[r - 1]) * rows[r, 3]
 
 
-@numba.njit(**NB)
+@kernel
 def _backward_row(rows, work, r):
     x = work[r] * rows[r, 3]
     work[r] = x
@@ -132,7 +133,7 @@ def _backward_row(rows, work, r):
     work[r - 3] -= rows[r, 0] * x
 
 
-@numba.njit(**NB)
+@kernel
 def decoupled_solve(rows, position, b, work):
     """Solve S x = b in place for S factorised in the decoupled order with half-bandwidth 3.
 
@@ -175,7 +176,7 @@ def decoupled_solve(rows, position, b, work):
         b[i] = work[position[i]]
 
 
-@numba.njit(**NB)
+@kernel
 def factorise_with_diagonal(base, position, fixed_decoupled, diagonal, factor):
     """factor ← Cholesky of base + diag(diagonal) (node-major diagonal, decoupled-order base),
     with the rows and columns of fixed DOFs replaced by the identity. False if not SPD."""

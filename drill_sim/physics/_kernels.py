@@ -18,11 +18,12 @@ import numpy as np
 from drill_sim.linalg._kernels import block_matvec_add
 from drill_sim.physics.bundles import (
     B_DOC, B_PRE_SLOPE, B_REGIME, B_ROCK, B_STUCK, B_TOB, B_TORQUE, B_WOB, BIT_RGD, C_HOOK, C_MODE, C_SPEED, C_TORQUE,
-    D_INTEGRAL, D_MOTOR, HIST_COUNT, HIST_START, MODE_SPEED, MUD_BINGHAM, MUD_NEWTONIAN, MUD_NONE, MUD_POWER_LAW,
+    D_INTEGRAL, D_MOTOR, HIST_COUNT, HIST_START, MODE_SPEED, MUD_BINGHAM, MUD_NEWTONIAN, MUD_NONE,
 )
 from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, U, V, W
 
-NB = dict(cache=True, nogil=True, fastmath=False)
+# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
+kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 # BitRegime values (drill_sim.outputs.BitRegime)
 REGIME_OFF_BOTTOM = 0
@@ -35,7 +36,7 @@ REGIME_SLIDING = 3
 # Rock surface history for the RGD depth of cut
 
 
-@numba.njit(**NB)
+@kernel
 def surface_at(phi, surface, pre_slope):
     """Rock surface U(Φ) [m] the blades left at bit angle ``phi`` [rad], by linear interpolation.
 
@@ -64,7 +65,7 @@ def surface_at(phi, surface, pre_slope):
     return position[i0] + w * (position[i1] - position[i0])
 
 
-@numba.njit(**NB)
+@kernel
 def surface_push(phi, u, surface, min_step):
     """Append the sample (Φ, U) once the bit has turned ``min_step`` [rad] past the newest one."""
     angle, position, meta = surface.angle, surface.position, surface.meta
@@ -90,7 +91,7 @@ _XY = (V, TZ, N_DOF + V, N_DOF + TZ)  # element DOFs of the x-y bending plane (v
 _XZ = (W, TY, N_DOF + W, N_DOF + TY)  # element DOFs of the x-z bending plane (w1, θy1, w2, θy2)
 
 
-@numba.njit(**NB)
+@kernel
 def geometric_product(l, a0, a1, a2, a3, out):
     """out = K̂_g a for one bending plane: K̂_g = ∫N'ᵀN' dx of the cubic Hermite shape functions.
 
@@ -105,7 +106,7 @@ def geometric_product(l, a0, a1, a2, a3, out):
     out[3] = c * (3.0 * l * a0 - l * l * a1 - 3.0 * l * a2 + 4.0 * l * l * a3)
 
 
-@numba.njit(**NB)
+@kernel
 def element_forces(q, v, string, g, axial_force):
     """Von Kármán axial-bending coupling (geometric stiffness) and gyroscopic forces.
 
@@ -161,7 +162,7 @@ def element_forces(q, v, string, g, axial_force):
             g[o + _XY[i]] += spin * rz
 
 
-@numba.njit(**NB)
+@kernel
 def wall_forces(q, v, string, contact, committed, trial):
     """Borehole contact and elasto-plastic wall friction at every node.
 
@@ -228,7 +229,7 @@ def wall_forces(q, v, string, contact, committed, trial):
         g[o + U] -= fa
 
 
-@numba.njit(**NB)
+@kernel
 def bit_forces(q, v, string, params, committed, surface, trial):
     """Bit-rock forces on the bit node: weight on bit W [N] on u, torque on bit T [N·m] on θx.
 
@@ -298,7 +299,7 @@ def bit_forces(q, v, string, params, committed, surface, trial):
     bit[B_DOC] = d
 
 
-@numba.njit(**NB)
+@kernel
 def drive_forces(v, dt, params, cmd, committed, trial):
     """Top-drive motor torque on θx of the top node, and the hook-side axial force on its u.
 
@@ -332,7 +333,7 @@ def drive_forces(v, dt, params, cmd, committed, trial):
 # Viscous mud torque and drag on the moving pipe (annular Couette flow)
 
 
-@numba.njit(**NB)
+@kernel
 def _bingham_torque(speed, radius, hole, mu_p, tau_y):
     """Torque per metre t [N·m/m] and dt/dΩ of a Bingham fluid sheared by a pipe turning at ``speed`` ≥ 0.
 
@@ -361,7 +362,7 @@ def _bingham_torque(speed, radius, hole, mu_p, tau_y):
     return scale * x, slope
 
 
-@numba.njit(**NB)
+@kernel
 def couette_torque(omega, radius, hole, mud):
     """Viscous torque per metre t(Ω) [N·m/m] of the mud on a pipe of radius R turning at Ω in a hole of radius R_h.
 
@@ -391,7 +392,7 @@ def couette_torque(omega, radius, hole, mud):
     return sign * torque, slope
 
 
-@numba.njit(**NB)
+@kernel
 def couette_drag_coefficient(omega, radius, hole, mud):
     """Axial drag per metre and per m/s of pipe velocity, c_a [N·s/m²], of the mud in the annulus.
 
@@ -411,7 +412,7 @@ def couette_drag_coefficient(omega, radius, hole, mud):
     return 2.0 * math.pi * viscosity / math.log(hole / radius)
 
 
-@numba.njit(**NB)
+@kernel
 def mud_forces(v, string, mud, g):
     """Viscous mud torque on θx and axial drag on u of every node: t(Ω_i) L_i and c_a u̇_i L_i."""
     if mud.rheology == MUD_NONE:
@@ -424,7 +425,7 @@ def mud_forces(v, string, mud, g):
         g[o + U] += couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * v[o + U] * lengths[i]
 
 
-@numba.njit(**NB)
+@kernel
 def mud_tangent(v, c1, scale, string, mud, out):
     """What the mud adds to the tangent diagonal: (1+α) c₁ (dt/dΩ, c_a) L_i on θx and u."""
     if mud.rheology == MUD_NONE:
@@ -437,7 +438,7 @@ def mud_tangent(v, c1, scale, string, mud, out):
         out[o + U] += scale * c1 * couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * lengths[i]
 
 
-@numba.njit(**NB)
+@kernel
 def nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial):
     """trial.g = f_nl(q, v) - f_ext: every force but inertia and the linear K q + C v.
 
@@ -454,7 +455,7 @@ def nonlinear_force(q, v, dt, string, params, cmd, committed, surface, trial):
     mud_forces(v, string, params.mud, g)
 
 
-@numba.njit(**NB)
+@kernel
 def net_force(q, v, dt, matrices, string, params, cmd, committed, surface, trial):
     """trial.g = K q + C v + f_nl(q, v) - f_ext: everything but inertia, zero on fixed DOFs.
 
@@ -469,7 +470,7 @@ def net_force(q, v, dt, matrices, string, params, cmd, committed, surface, trial
             g[i] = 0.0
 
 
-@numba.njit(**NB)
+@kernel
 def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive, mud).
 

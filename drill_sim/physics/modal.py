@@ -27,6 +27,7 @@ import scipy.sparse.linalg
 from drill_sim.config import BitLaw, Config
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics import bundles
+from drill_sim.units import RPM_PER_HZ
 from drill_sim.physics.statics import start_equilibrium
 from drill_sim.linalg import banded
 
@@ -69,7 +70,7 @@ def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = Modal
     eq = start_equilibrium(model, params)
     stiffness = model.stiffness + model.geometric_stiffness(eq.axial_force)
     if boundary.wall_contact:
-        for node in np.flatnonzero(eq.normal_force > 0):
+        for node in map(int, np.flatnonzero(eq.normal_force > 0)):
             y, z = eq.q[model.dof(node, "v")], eq.q[model.dof(node, "w")]
             r = np.hypot(y, z)
             ny, nz = y / r, z / r
@@ -141,5 +142,6 @@ def modal_analysis(
             fractions = {name: float(sum(kinetic[d::N_DOF].sum() for d in dofs) / total)
                          for name, dofs in _KIND_DOFS.items()}
             frequency = float(np.sqrt(max(values[index], 0.0)) / (2.0 * np.pi))
-            modes.append(Mode(frequency, kind, fractions, 60.0 * frequency, 60.0 * frequency / blades, shape))
+            rpm = RPM_PER_HZ * frequency
+            modes.append(Mode(frequency, kind, fractions, rpm, rpm / blades, shape))
     return sorted(modes, key=lambda mode: mode.frequency)

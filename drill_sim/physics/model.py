@@ -131,9 +131,9 @@ def _node_positions(config: Config) -> tuple[np.ndarray, np.ndarray]:
     for section in config.sections:
         for stab in section.stabilisers:
             breaks.append(total - stab.distance_from_bit)
-    breaks = np.unique(np.round(np.asarray(breaks), 9))
+    edges = np.unique(np.round(np.asarray(breaks), 9))
     nodes = [0.0]
-    for start, stop in zip(breaks[:-1], breaks[1:]):
+    for start, stop in zip(edges[:-1], edges[1:]):
         count = max(1, math.ceil((stop - start) / config.mesh.max_element_length - 1e-9))
         nodes.extend(np.linspace(start, stop, count + 1)[1:])
     x = np.asarray(nodes)

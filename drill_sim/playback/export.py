@@ -49,13 +49,7 @@ def export(path: str | os.PathLike[str], out: str | os.PathLike[str], fmt: str =
         from drill_sim.playback.las import write_las
 
         return [write_las(path, out)]
-    pa = pq = None
-    if fmt == "parquet":
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise ExportError("--parquet needs pyarrow: pip install 'drill_sim[export]' (or use --csv)") from None
+    pa, pq = _pyarrow() if fmt == "parquet" else (None, None)
     from drill_sim.io.reader import read_bag
 
     series = read_bag(path, topics)
@@ -67,6 +61,16 @@ def export(path: str | os.PathLike[str], out: str | os.PathLike[str], fmt: str =
 
 
 FORMATS = ("csv", "parquet", "las")
+
+
+def _pyarrow() -> tuple[Any, Any]:
+    """pyarrow and pyarrow.parquet, imported only when Parquet is asked for (a 40 MB wheel)."""
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise ExportError("--parquet needs pyarrow: pip install 'drill_sim[export]' (or use --csv)") from None
+    return pyarrow, pyarrow.parquet
 
 
 def _write_tables(series: dict[str, Any], directory: Path, fmt: str, pa: Any, pq: Any) -> list[Path]:

@@ -19,7 +19,8 @@ from drill_sim.physics._kernels import nonlinear_force, surface_at, surface_push
 from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
 from drill_sim.physics.dofs import TX
 
-NB = dict(cache=True, nogil=True, fastmath=False)
+# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
+kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 
 class Scheme(NamedTuple):
@@ -65,7 +66,7 @@ class Work(NamedTuple):
     solve: np.ndarray  # the decoupled solve's permuted vector
 
 
-@numba.njit(**NB)
+@kernel
 def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface, trial, work):
     """One HHT-α step by modified Newton with the pre-factorised effective matrix S.
 
@@ -139,14 +140,14 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     return max_iter + 1, relative
 
 
-@numba.njit(**NB)
+@kernel
 def renew_factor(scheme, factor, string, params, cmd, state):
     """factor ← Cholesky of S with the tangent diagonal of ``state``. False if S is not SPD."""
     tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal)
     return factorise_with_diagonal(factor.base, factor.position, factor.fixed_decoupled, factor.diagonal, factor.rows)
 
 
-@numba.njit(**NB)
+@kernel
 def apply_hook_rate_limit(scheme, params, cmd, state):
     """Move the applied hook load toward its setpoint by at most the hoist's slew rate × Δt.
 
@@ -165,7 +166,7 @@ def apply_hook_rate_limit(scheme, params, cmd, state):
     return hook
 
 
-@numba.njit(**NB)
+@kernel
 def commit_step(string, params, state, surface, trial):
     """Make a converged trial the committed state, and carve the rock surface the bit left.
 
@@ -198,7 +199,7 @@ def commit_step(string, params, state, surface, trial):
         bit[B_ROCK] = rock + params.weakening.drillability * bit[B_WOB] * max(angle - previous_angle, 0.0) / (2.0 * math.pi)
 
 
-@numba.njit(**NB)
+@kernel
 def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, cmd, state, surface, trial, work,
                   counters):
     """Up to ``n_steps`` full steps, stopping before the first that stalls.

@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 from time import perf_counter
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, replace
+import copy
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
@@ -30,9 +31,10 @@ from drill_sim.physics import bundles as pb
 from drill_sim.physics import _kernels as physics_kernels
 from drill_sim.physics import buckling
 from drill_sim.physics.dofs import N_DOF, TX, U, V, W
-from drill_sim.physics.model import DrillstringModel, build_model
+from drill_sim.physics.model import build_model
 from drill_sim.physics.statics import Equilibrium, start_equilibrium
 from drill_sim.stepping import _kernels as kern
+from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
 REFACTOR_AFTER = 5  # a step needing more iterations renews the factor for the next (cheap at bandwidth 3)
@@ -100,10 +102,13 @@ class SimState:
         return float(self.commands[pb.C_HOOK_TARGET])
 
     def copy(self) -> SimState:
-        arrays = {f.name: np.copy(getattr(self, f.name)) for f in fields(self)
-                  if isinstance(getattr(self, f.name), np.ndarray)}
-        surface = pb.RockSurface(*(np.copy(a) for a in self.surface))
-        return replace(self, surface=surface, **arrays)
+        snapshot = copy.copy(self)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                setattr(snapshot, f.name, value.copy())
+        snapshot.surface = pb.RockSurface(*(np.copy(a) for a in self.surface))
+        return snapshot
 
 
 def rgd_depth_for_weight(config: Config, weight: float) -> float:
@@ -204,8 +209,8 @@ class Simulator:
         # g at rest, with the equilibrium's contact and bit state: the HHT history term
         trial = self._net_force(state)
         state.g[:] = trial.g
-        for field in (pb.B_TORQUE, pb.B_REGIME, pb.B_WOB, pb.B_TOB, pb.B_DOC):  # what the bit law computes;
-            state.bit[field] = trial.bit[field]  # the rock state (pre-history slope, rock face) is the set-up's
+        for index in (pb.B_TORQUE, pb.B_REGIME, pb.B_WOB, pb.B_TOB, pb.B_DOC):  # what the bit law computes;
+            state.bit[index] = trial.bit[index]  # the rock state (pre-history slope, rock face) is the set-up's
         state.bit[pb.B_STUCK] = 1.0
         state.normal[:] = trial.normal
         state.a[:] = self._rest_acceleration(state)
@@ -233,11 +238,13 @@ class Simulator:
         return self._levels[depth]
 
     def _factor(self, level: _Level) -> kern.Factor:
+        assert level.rows is not None and level.diagonal is not None, "factorised on first use"
         return kern.Factor(level.rows, level.diagonal, level.base_matrix, level.stiffness_damping, self._position,
                            self._fixed_decoupled)
 
     @staticmethod
     def _factor_copy(level: _Level) -> tuple[np.ndarray, np.ndarray]:
+        assert level.rows is not None and level.diagonal is not None, "factorised on first use"
         return level.rows.copy(), level.diagonal.copy()
 
     def _factorise(self, level: _Level, state: pb.StepState, commands: np.ndarray) -> None:
@@ -463,7 +470,7 @@ class Simulator:
     def outputs(self) -> Outputs:
         s, m, cfg = self.state, self.model, self.config
         bit_speed = float(s.v[self._bit_theta])
-        top = m.sections[int(m.element_section[0])]
+        top = m.sections[int(m.element_section[0])]  # the top element's own section (mesh order)
         surface_torque = top.torsional_stiffness * (s.q[TX] - s.q[N_DOF + TX]) / m.element_length[0]
         nodes = m.station_nodes
         y = s.q[nodes * N_DOF + V]
@@ -476,7 +483,7 @@ class Simulator:
         return Outputs(
             time=s.time,
             bit_speed=bit_speed,
-            bit_rpm=bit_speed * 60.0 / (2.0 * math.pi),
+            bit_rpm=rad_s_to_rpm(bit_speed),
             wob=float(s.bit[pb.B_WOB]),
             tob=float(s.bit[pb.B_TOB]),
             surface_torque=float(surface_torque),

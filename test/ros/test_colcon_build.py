@@ -26,7 +26,6 @@ from pathlib import Path
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-#: Wall seconds for the installed node to start the rig: its numba cache is cold (a new install path).
 REPO = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
 COLCON = VENV / "bin" / "colcon"

@@ -20,13 +20,23 @@ def sim() -> Simulator:
     return Simulator(config.load(None, [*SHORT, "top_drive.initial_speed_cmd=6"]))
 
 
-def test_harder_rock_raises_the_torque_on_bit(sim: Simulator) -> None:
-    sim.advance(3.0)
-    before = sim.outputs().tob
-    sim.retune({"bit.rgd.intrinsic_specific_energy": 160e6})
-    sim.advance(0.5)
-    assert sim.config.bit.rgd.intrinsic_specific_energy == 160e6
-    assert sim.outputs().tob > 1.2 * before
+def test_harder_rock_drills_slower_at_the_same_weight() -> None:
+    """Doubling ε mid-run halves the depth of cut the same WOB buys (RGD: W_c = ζ ε a d), so the ROP."""
+    cfg = config.load(None, [*SHORT, "top_drive.initial_speed_cmd=6"])
+    soft, hard = Simulator(cfg), Simulator(cfg)
+    for rig in (soft, hard):
+        rig.advance(3.0)
+    hard.retune({"bit.rgd.intrinsic_specific_energy": 2 * cfg.bit.rgd.intrinsic_specific_energy})
+    assert hard.config.bit.rgd.intrinsic_specific_energy == 2 * cfg.bit.rgd.intrinsic_specific_energy
+    rop = {id(soft): [], id(hard): []}
+    wob = {id(soft): [], id(hard): []}
+    for _ in range(300):
+        for rig in (soft, hard):
+            rig.advance(0.01)
+            rop[id(rig)].append(rig.outputs().rop)
+            wob[id(rig)].append(rig.outputs().wob)
+    assert np.mean(rop[id(hard)]) < 0.75 * np.mean(rop[id(soft)])
+    assert np.mean(wob[id(hard)]) == pytest.approx(np.mean(wob[id(soft)]), rel=0.15)
 
 
 def buoyed_weight(cfg: config.Config) -> float:
