@@ -6,18 +6,28 @@ frozen pydantic models with ``extra='forbid'``, so a misspelt key, a wrong type 
 physically impossible value (a negative length, ID >= OD, a pipe wider than the hole) is
 refused with one line that names the key and the reason (:class:`ConfigError`).
 
+Hostile input is refused the same way: a boolean where a number goes (YAML 1.1 reads
+``yes``/``on``/``true`` as booleans, and pydantic would take True as 1.0), a non-finite number
+(``.inf``, ``nan``), a file that is not UTF-8 text, and a rig the machine cannot simulate: a
+time step below :data:`MIN_TIME_STEP` or a mesh above :data:`MAX_ELEMENTS` elements, with the
+estimated memory and speed in the message. YAML is read with booleans limited to
+``true``/``false`` and ``1e5`` read as a number (the YAML 1.2 rules), so ``name: on`` stays a
+string and ``length: 1e3`` a number.
+
 All values are SI; the only conversion happens at this edge (none so far: YAML holds SI).
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import re
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from drill_sim.errors import ConfigError
 
@@ -27,8 +37,39 @@ def param(default: Any, unit: str, symbol: str, doc: str, **constraints: Any) ->
     return Field(default, description=doc, json_schema_extra={"unit": unit, "symbol": symbol}, **constraints)
 
 
+#: Smallest ``solver.time_step`` [s]: below it a simulated second takes > 10^5 steps.
+MIN_TIME_STEP = 1e-5
+#: Largest mesh [elements]: above it memory, assembly and step time leave no usable simulator.
+MAX_ELEMENTS = 20_000
+# Cost model of the estimates in the refusals (drill-sim bench on the 2-core VM of the README):
+STEP_US_BASE, STEP_US_PER_ELEMENT = 60.0, 0.46  # wall µs per time step: base + per element
+MEMORY_MIB_BASE, MEMORY_KIB_PER_ELEMENT = 180.0, 11.0  # resident set of a built simulator
+ASSEMBLY_MS_PER_ELEMENT = 5.0  # building the model (Python loop over elements)
+
+
+def step_time_estimate(elements: int) -> float:
+    """Estimated wall time of one time step [s] on a mesh of ``elements`` elements."""
+    return (STEP_US_BASE + STEP_US_PER_ELEMENT * elements) * 1e-6
+
+
+def _wall_text(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    return f"{seconds / 3600:.3g} h"
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False, validate_default=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False, validate_default=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _refuse_booleans(cls, value: Any, info: ValidationInfo) -> Any:
+        annotation = cls.model_fields[info.field_name].annotation if info.field_name else None
+        if isinstance(value, bool) and annotation in (float, int):
+            raise ValueError(f"{value!r} is a boolean, not a number")
+        return value
 
 
 class Material(_Model):
@@ -142,6 +183,24 @@ class TopDrive(_Model):
         950e3, "N", "HL_0", "hook load at t = 0 (sets the initial WOB: W_v - HL_0 plus flow drag)", ge=0
     )
     hook_load_rate: float = param(50e3, "N/s", "dHL/dt", "rate limit of the hook load following its command", gt=0)
+    max_hook_load: float = param(
+        4.45e6,
+        "N",
+        "HL_max",
+        "rig capacity: the largest hook load commanded or set at start (default 500 short tons); a command is "
+        "also refused above lift-off (W_v) plus the string's whole buoyed weight",
+        gt=0,
+    )
+
+    @model_validator(mode="after")
+    def _initial_load_within_capacity(self) -> TopDrive:
+        if self.initial_hook_load > self.max_hook_load:
+            raise ValueError(
+                f"initial_hook_load {self.initial_hook_load:g} N exceeds max_hook_load {self.max_hook_load:g} N"
+            )
+        if self.initial_speed_cmd > self.max_speed:
+            raise ValueError(f"initial_speed_cmd {self.initial_speed_cmd:g} rad/s exceeds max_speed {self.max_speed:g} rad/s")
+        return self
 
 
 class BitLaw(str, Enum):
@@ -182,7 +241,7 @@ class VelocityWeakening(_Model):
 class Bit(_Model):
     law: BitLaw = param(BitLaw.RGD, "-", "-", "bit-rock law: rgd (the paper) or velocity_weakening")
     radius: float = param(0.10795, "m", "a", "bit radius", gt=0)
-    blades: int = param(5, "-", "n_b", "number of blades", ge=1)
+    blades: int = param(5, "-", "n_b", "number of blades", ge=1, le=64)
     mass: float = param(100.0, "kg", "m_b", "bit mass lumped at the last node", ge=0)
     inertia: float = param(0.5, "kg·m²", "J_b", "bit polar inertia lumped at the last node", ge=0)
     initial_standoff: float = param(
@@ -221,12 +280,12 @@ class Solver(_Model):
     tolerance: float = param(
         1e-5, "-", "tol", "Newton convergence: largest residual relative to the force scale (the larger of WOB and nodal weight)", gt=0
     )
-    max_iterations: int = param(30, "-", "-", "Newton iterations before the step is declared failed", ge=2)
+    max_iterations: int = param(30, "-", "-", "Newton iterations before the step is declared failed", ge=2, le=1000)
 
 
 class Output(_Model):
-    rate: float = param(100.0, "Hz", "f_out", "output (recording/publishing) rate", gt=0)
-    stations: int = param(5, "-", "n_st", "lateral sensor stations, spread evenly along the string", ge=1)
+    rate: float = param(100.0, "Hz", "f_out", "output (recording/publishing) rate", ge=0.01, le=100e3)
+    stations: int = param(5, "-", "n_st", "lateral sensor stations, spread evenly along the string", ge=1, le=1000)
     stick_speed: float = param(0.1, "rad/s", "Ω_stick", "bit speed below which the bit counts as stuck", gt=0)
 
 
@@ -275,9 +334,49 @@ class Config(_Model):
             raise ValueError(f"bit.radius {self.bit.radius} m is larger than the hole radius")
         return self
 
+    @model_validator(mode="after")
+    def _simulable(self) -> Config:
+        """A time step and mesh this machine can run: the refusal says what they would cost."""
+        elements = self.element_count
+        step = step_time_estimate(min(elements, 10**12))
+        if elements > MAX_ELEMENTS:
+            memory_gib = (MEMORY_MIB_BASE + MEMORY_KIB_PER_ELEMENT * elements / 1024) / 1024
+            raise ValueError(
+                f"mesh.max_element_length: {self.mesh.max_element_length:g} m gives {elements} elements, more than "
+                f"the {MAX_ELEMENTS} allowed: about {memory_gib:.3g} GiB of memory, "
+                f"{_wall_text(ASSEMBLY_MS_PER_ELEMENT * 1e-3 * elements)} to assemble and {_wall_text(step)} per "
+                f"time step ({self.solver.time_step / step:.2g}x real time); lengthen mesh.max_element_length"
+            )
+        dt = self.solver.time_step
+        if dt < MIN_TIME_STEP:
+            raise ValueError(
+                f"solver.time_step: {dt:g} s is below the {MIN_TIME_STEP:g} s minimum: one simulated second would "
+                f"take {1 / dt:.3g} steps, about {_wall_text(step / dt)} of wall time on this {elements}-element "
+                f"mesh ({dt / step:.2g}x real time)"
+            )
+        return self
+
     @property
     def string_length(self) -> float:
         return math.fsum(s.length for s in self.sections)
+
+    @property
+    def element_count(self) -> int:
+        """Finite elements of the mesh: each section (and stabiliser split) into pieces <= max_element_length."""
+        longest = self.mesh.max_element_length
+        breaks = {0.0, self.string_length}
+        position = 0.0
+        for section in self.sections:
+            position += section.length
+            breaks.add(position)
+            breaks.update(self.string_length - stab.distance_from_bit for stab in section.stabilisers)
+        points = sorted(breaks)
+        count = 0
+        for a, b in zip(points[:-1], points[1:]):
+            ratio = (b - a) / longest
+            if b - a > 1e-9:
+                count += max(1, math.ceil(ratio - 1e-9)) if math.isfinite(ratio) else 10**18
+        return count
 
 
 # ---------------------------------------------------------------------------------------------
@@ -317,10 +416,29 @@ def from_mapping(data: dict[str, Any] | None, source: str = "config") -> Config:
         raise ConfigError(f"{source}: {_one_line(err)}") from None
 
 
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 scalars: booleans only true/false, ``1e5`` a float."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, regex) for tag, regex in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789"))
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text as plain data, with the scalar rules of :class:`_Loader` (raises yaml.YAMLError)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+
+
 def _parse_scalar(text: str) -> Any:
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
+        return parse_yaml(text)
+    except (yaml.YAMLError, RecursionError):
         return text
 
 
@@ -329,23 +447,28 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
 
     List items are addressed by index: ``sections.0.length=3000``.
     """
-    result = yaml.safe_load(yaml.safe_dump(data))  # deep copy of plain data
+    result = copy.deepcopy(data)
     for item in overrides:
-        if "=" not in item:
+        if not isinstance(item, str) or "=" not in item:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. top_drive.inertia=800")
         key, value = item.split("=", 1)
-        parts = key.strip().split(".")
-        if not all(parts):
-            raise ConfigError(f"--set {item!r}: empty key component")
-        node: Any = result
-        for depth, part in enumerate(parts[:-1]):
-            node = _descend(node, part, parts[: depth + 1], item)
-        last = parts[-1]
-        if isinstance(node, list):
-            node[_index(node, last, item)] = _parse_scalar(value)
-        else:
-            node[last] = _parse_scalar(value)
+        _set_path(result, key, _parse_scalar(value), item)
     return result
+
+
+def _set_path(data: dict[str, Any], key: str, value: Any, item: str) -> None:
+    """``data[a][b]... = value`` for the dotted ``key`` (``item`` names the override in errors)."""
+    parts = key.strip().split(".")
+    if not all(parts):
+        raise ConfigError(f"--set {item!r}: empty key component")
+    node: Any = data
+    for depth, part in enumerate(parts[:-1]):
+        node = _descend(node, part, parts[: depth + 1], item)
+    last = parts[-1]
+    if isinstance(node, list):
+        node[_index(node, last, item)] = value
+    else:
+        node[last] = value
 
 
 def _index(node: list[Any], part: str, item: str) -> int:
@@ -359,6 +482,8 @@ def _descend(node: Any, part: str, path: list[str], item: str) -> Any:
         return node[_index(node, part, item)]
     if not isinstance(node, dict):
         raise ConfigError(f"--set {item!r}: {'.'.join(path[:-1])} is not a section")
+    if part in node and node[part] is not None and not isinstance(node[part], dict | list):
+        raise ConfigError(f"--set {item!r}: {'.'.join(path)} is a value, not a section")
     if part not in node or node[part] is None:
         node[part] = {}
     return node[part]
@@ -381,13 +506,23 @@ def default_data() -> dict[str, Any]:
 
 
 def read_yaml(path: Path, error: type[Exception]) -> Any:
-    """A YAML file's data; bad YAML raises ``error`` with one line naming the file and line."""
+    """A YAML file's data; bad YAML, a binary or unreadable file raise ``error`` with one line naming the file."""
     try:
-        return yaml.safe_load(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not a YAML text file (byte {err.start} is not UTF-8)") from None
+    except OSError as err:
+        raise error(f"{path}: cannot read ({err.strerror or type(err).__name__})") from None
+    if "\x00" in text:
+        raise error(f"{path}: not a YAML text file (it holds NUL bytes)")
+    try:
+        return parse_yaml(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise error(f"{path}: not valid YAML{where}") from None
+    except RecursionError:
+        raise error(f"{path}: not valid YAML (nested too deeply)") from None
 
 
 def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Config:
@@ -410,11 +545,20 @@ def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] 
 
 
 def with_overrides(config: Config, overrides: list[str] | tuple[str, ...] | dict[str, Any]) -> Config:
-    """``config`` with ``key=value`` overrides (or a {dotted key: value} mapping) applied and validated."""
+    """``config`` with ``key=value`` overrides (or a {dotted key: value} mapping) applied and validated.
+
+    Mapping values are used as given (a string is not parsed) and must be plain scalars: a list,
+    an array (``ros2 param set key '[1,2]'``) or bytes is refused with :class:`ConfigError`.
+    """
+    data = config.model_dump(mode="json")
     if isinstance(overrides, dict):
-        overrides = [f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}" for key, value in overrides.items()]
-        overrides = [item.removesuffix("\n...") for item in overrides]
-    return from_mapping(apply_overrides(config.model_dump(mode="json"), list(overrides)), "parameter update")
+        for key, value in overrides.items():
+            if value is not None and not isinstance(value, bool | int | float | str):
+                kind = type(value).__name__
+                raise ConfigError(f"parameter update: {key}: a {kind} value is not accepted (expected one number)")
+            _set_path(data, str(key), value, f"{key}={value!r}")
+        return from_mapping(data, "parameter update")
+    return from_mapping(apply_overrides(data, list(overrides)), "parameter update")
 
 
 def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
