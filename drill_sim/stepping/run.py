@@ -8,7 +8,10 @@ memory as numpy arrays (:class:`Samples`) so callers can compute metrics without
 bag back.
 
 Stopping: SIGINT/SIGTERM only set a flag (a handler that raised inside a recorder write could
-leave a half-written record); the loop checks it after every step, closes the recording and
+leave a half-written record); the loop checks it after every simulator call, and
+:class:`StepChunker` keeps each call to about 0.1 s of wall time whatever the time step, mesh
+or output rate (one call may otherwise be a whole output period: minutes with a tiny step or
+a fine mesh), so a signal is answered well within a second. It then closes the recording and
 returns the partial :class:`RunSummary` with ``interrupted=True``. A second signal raises
 ``KeyboardInterrupt`` at once, for a loop that is stuck. The handlers are installed for the
 duration of the run only (and only in the main thread, where Python allows it) and the
@@ -149,6 +152,25 @@ class RunSummary:
         return self.bit_speed_max * RAD_S_TO_RPM
 
 
+class StepChunker:
+    """How many steps one simulator call may take so it lasts about ``budget`` wall seconds.
+
+    Starts small and adapts to the measured time per step, so a stop flag checked between
+    calls is seen within ~``budget`` on any mesh and time step (the numba batch inside one
+    call cannot look at it).
+    """
+
+    def __init__(self, budget: float = 0.1, first: int = 8, most: int = 1_000_000) -> None:
+        self.budget = budget
+        self.steps = first
+        self._most = most
+
+    def measured(self, steps: int, seconds: float) -> None:
+        """``steps`` steps took ``seconds`` of wall time: size the next call."""
+        if steps > 0 and seconds > 0:
+            self.steps = max(1, min(self._most, int(self.budget * steps / seconds), 2 * self.steps))
+
+
 class StopRequest:
     """SIGINT/SIGTERM handler: the first signal asks for a clean stop (at the next step, so
     nothing interrupts a bag write), the second aborts with KeyboardInterrupt."""
@@ -215,12 +237,13 @@ def run_headless(
     if not math.isfinite(duration) or duration < 0:
         raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
     schedule = schedule if schedule is not None else Schedule()
-    schedule.check_against(sim.config)
+    schedule.check_against(sim.config, sim.hook_limits.check)
     every = decimation(sim)
     n_steps = int(round(duration / sim.dt))
     first_step = sim.state.steps
     buffer = _SampleBuffer(n_steps // every + 1)
     stop = StopRequest()
+    chunk = StepChunker()
     bar = None
     start_wall = time.perf_counter()
     try:
@@ -261,13 +284,15 @@ def run_headless(
                             if recorder is not None:
                                 recorder.write_command(_COMMAND_TOPICS[channel], sim.time, value)
                 # to the next output sample in one go, unless a command changes on the way
-                block = min(every - k % every, n_steps - k)
+                block = min(every - k % every, n_steps - k, chunk.steps)
                 if block > 1 and schedule and not schedule.steady(sim.time, sim.time + (block - 0.5) * sim.dt):
                     block = 1
+                began = time.perf_counter()
                 if block == 1:
                     sim.step()
                 else:
                     sim.advance(block * sim.dt)
+                chunk.measured(block, time.perf_counter() - began)
                 k += block
                 if k % every == 0:
                     _sample(sim, buffer, recorder)

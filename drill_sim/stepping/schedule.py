@@ -32,7 +32,7 @@ from __future__ import annotations
 import bisect
 import csv
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -197,15 +197,24 @@ class Schedule:
                 result[found[0]] = found[1]
         return result
 
-    def check_against(self, config: Config) -> None:
-        """Refuse setpoints the simulator would refuse mid-run (beyond the drive's limits).
+    def check_against(self, config: Config, hook_load_limit: Callable[..., float] | None = None) -> None:
+        """Refuse setpoints the simulator would refuse mid-run (beyond the drive's and hook's limits).
 
         Done before the run so that a typo fails at once with the entry's index, not after
         minutes of simulation with a :class:`~drill_sim.errors.CommandError`.
+        ``hook_load_limit`` is a simulator's :meth:`HookLoadLimits.check
+        <drill_sim.stepping.limits.HookLoadLimits.check>` (the string-weight limit needs the model);
+        without it the rig capacity ``top_drive.max_hook_load`` is checked.
         """
         td = config.top_drive
         for p in self.setpoints:
             key = p.channel
+            if p.channel == HOOK_LOAD:
+                where = f"{self.source}: commands[{p.index}].{key}"
+                if hook_load_limit is not None:
+                    hook_load_limit(p.value, where, ScheduleError)
+                elif p.value > td.max_hook_load:
+                    raise ScheduleError(f"{where}: {p.value:g} N exceeds top_drive.max_hook_load {td.max_hook_load:g} N")
             if p.channel == SPEED and p.value > td.max_speed:
                 raise ScheduleError(
                     f"{self.source}: commands[{p.index}].{key}: {p.value:g} rad/s exceeds "

@@ -26,6 +26,7 @@ from drill_sim.physics import _kernels as kern
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
 from drill_sim.physics.statics import Equilibrium, _pin, solve_static
 from drill_sim.linalg import banded
+from drill_sim.stepping.limits import hook_load_limits
 from drill_sim.outputs import BitRegime, LateralStations, Outputs
 
 HISTORY_SIZE = 4096  # samples of the rock surface; covers > 2π/n_b of bit angle (see surface_push)
@@ -168,6 +169,7 @@ class Simulator:
         self.beta = (1.0 - self.alpha) ** 2 / 4.0
         self.gamma = 0.5 - self.alpha
         self._setup_model(config)
+        self.hook_limits.check(config.top_drive.initial_hook_load, "top_drive.initial_hook_load", ConfigError)
         self.equilibrium = self._equilibrium()
         self._initial = self._initial_state(self.equilibrium)
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
@@ -180,6 +182,7 @@ class Simulator:
     def _setup_model(self, config: Config) -> None:
         """Everything derived from the config's model part: mesh, matrices, kernel parameters."""
         m = self.model = build_model(config)
+        self.hook_limits = hook_load_limits(config, m)  # buoyancy changes with the mud
         self.params = pack_parameters(config, m)
         self._position = banded.decoupled_order(m.n_nodes)
         self._fixed_decoupled = np.isin(np.arange(m.n_dof), self._position[m.fixed])
@@ -303,7 +306,7 @@ class Simulator:
 
     def set_hook_load_command(self, hook_load: float) -> None:
         """Hook load setpoint [N]; the applied hook load follows it at ``top_drive.hook_load_rate``."""
-        self.state.hook_load_cmd = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
+        self.state.hook_load_cmd = self.hook_limits.check(hook_load)
 
     @property
     def time(self) -> float:
