@@ -68,7 +68,7 @@ def text(analyses: list[Analysis], max_windows: int = 12) -> str:
         srows = [(str(s["station"]), *(_fmt(s[k], sc, f) for k, _, _, sc, f in STATION_FIELDS)) for s in a.stations]
         parts.append(_table(header, srows, right=tuple(range(0, len(header)))))
     if a.windows:
-        keys = ("severity", "stick_fraction", "period_spectral", "bit_rpm_mean", "wob_mean", "tob_mean", "mse")
+        keys = ("severity", "stick_fraction", "period_spectral", "bit_speed_mean", "wob_mean", "tob_mean", "mse")
         header = ("window [s]", *(f"{BY_KEY[k].label.split(' (')[0]} [{BY_KEY[k].unit}]" for k in keys))
         shown = a.windows if len(a.windows) <= max_windows else _spread(a.windows, max_windows)
         wrows = [(f"{r['start']:.1f}-{r['end']:.1f}", *(BY_KEY[k].show(r.get(k)) for k in keys)) for r in shown]

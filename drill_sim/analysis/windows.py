@@ -58,9 +58,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("period_cycle", "stick-slip period (cycle-to-cycle mean)", "s", fmt=".3f"),
     Metric("period_cycle_std", "  cycle-to-cycle std", "s", fmt=".3f"),
     Metric("peak_ratio", "peak bit speed / mean drive speed", "-", fmt=".3f"),
-    Metric("bit_rpm_mean", "bit speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
-    Metric("bit_rpm_max", "bit speed max", "rpm", RAD_S_TO_RPM, ".2f"),
-    Metric("drive_rpm_mean", "drive speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
+    Metric("bit_speed_mean", "bit speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
+    Metric("bit_speed_max", "bit speed max", "rpm", RAD_S_TO_RPM, ".2f"),
+    Metric("drive_speed_mean", "drive speed mean", "rpm", RAD_S_TO_RPM, ".2f"),
     Metric("wob_mean", "WOB mean", "kN", 1e-3, ".3f"),
     Metric("wob_peak", "WOB peak", "kN", 1e-3, ".3f"),
     Metric("tob_mean", "TOB mean", "kN·m", 1e-3, ".4f"),
@@ -77,7 +77,7 @@ METRICS: tuple[Metric, ...] = (
 BY_KEY = {metric.key: metric for metric in METRICS}
 #: Metrics computed per rolling window (a subset: counts and lateral peaks are whole-run).
 WINDOW_KEYS = (
-    "severity", "stick_fraction", "stick_time", "period_spectral", "peak_ratio", "bit_rpm_mean",
+    "severity", "stick_fraction", "stick_time", "period_spectral", "peak_ratio", "bit_speed_mean",
     "wob_mean", "tob_mean", "surface_torque_mean", "rop_mean", "mse",
 )  # fmt: skip
 STATION_FIELDS = (
@@ -158,10 +158,10 @@ def span_metrics(run: RunData, lo: int = 0, hi: int | None = None, min_stick: fl
         out["period_spectral"] = m.spectral_period(t, om)
     if need("peak_ratio"):
         out["peak_ratio"] = m.peak_ratio(om, drive) if np.all(np.isfinite(drive)) else math.nan
-    out["bit_rpm_mean"] = float(np.mean(om))
-    if need("bit_rpm_max"):
-        out["bit_rpm_max"] = float(np.max(om))
-        out["drive_rpm_mean"] = _nanmean(drive)
+    out["bit_speed_mean"] = float(np.mean(om))
+    if need("bit_speed_max"):
+        out["bit_speed_max"] = float(np.max(om))
+        out["drive_speed_mean"] = _nanmean(drive)
     for name in ("wob", "tob", "surface_torque", "rop"):
         values = getattr(run, name)[sl]
         out[f"{name}_mean"] = _nanmean(values)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 from collections.abc import Sequence
 from datetime import datetime, timezone
@@ -36,13 +37,43 @@ class _Parser(argparse.ArgumentParser):
         raise _UserError(f"{where}{message} (see {self.prog} --help)")
 
 
-def _positive_seconds(text: str) -> float:
+def _number(what: str, positive: bool = True):
+    """An argparse type: a finite number > 0 (or >= 0), refused as "must be a positive <what>"."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value) or value < 0 or (positive and value == 0):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a {'positive' if positive else 'non-negative'} {what}")
+        return value
+
+    parse.__name__ = what  # argparse names the type by it in its own messages
+    return parse
+
+
+_positive_seconds = _number("number of seconds")
+_non_negative_seconds = _number("number of seconds", positive=False)
+
+
+def _finite(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or more")
     return value
 
 
@@ -103,14 +134,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     pub = sub.add_parser("pub", help="send a command to a running sim_node (no ROS install needed)")
     pub.add_argument("topic", help="top_drive/speed_cmd [rad/s], top_drive/torque_cmd [N·m] or hook_load_cmd [N]")
-    pub.add_argument("value", type=float)
+    pub.add_argument("value", type=_finite, help="the command value, SI (rad/s, N·m or N)")
     pub.add_argument("--ns", default="/", help="the node's namespace (default /)")
     pub.add_argument("--repeat", type=_positive_int, default=1, help="publish N times at 10 Hz (default 1)")
     pub.set_defaults(handler=_cmd_pub)
     echo = sub.add_parser("echo", help="print a running sim_node's output topic (Float64 topics, drill/state)")
     echo.add_argument("topic", help="e.g. bit/rpm, bit/wob, drill/state")
     echo.add_argument("--ns", default="/", help="the node's namespace (default /)")
-    echo.add_argument("--count", type=int, default=0, help="stop after N messages (default: until Ctrl-C)")
+    echo.add_argument("--count", type=_non_negative_int, default=0, help="stop after N messages (default: until Ctrl-C)")
     echo.set_defaults(handler=_cmd_echo)
 
     bag = sub.add_parser("bag", help="recording utilities")
@@ -137,11 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--report", metavar="FILE.html", help="one HTML page with the table(s) and every figure")
     analyze.add_argument("--window", type=_positive_seconds, default=10.0, metavar="S", help="rolling window length (default 10 s)")
     analyze.add_argument("--step", type=_positive_seconds, metavar="S", help="rolling window step (default window/2)")
-    analyze.add_argument("--threshold", type=_positive_seconds, metavar="RAD_S",
+    analyze.add_argument("--threshold", type=_number("speed in rad/s"), metavar="RAD_S",
                          help="stick speed threshold [rad/s] (default: the recorded output.stick_speed, else 0.1)")
-    analyze.add_argument("--min-stick", type=float, default=0.02, metavar="S",
+    analyze.add_argument("--min-stick", type=_non_negative_seconds, default=0.02, metavar="S",
                          help="stick phases shorter than this are not counted as cycles (default 0.02 s)")
-    analyze.add_argument("--bit-radius", type=_positive_seconds, metavar="M", help="bit radius for MSE when no config was recorded")
+    analyze.add_argument("--bit-radius", type=_number("number of metres"), metavar="M", help="bit radius for MSE when no config was recorded")
     analyze.add_argument("--map", dest="topic_map", action="append", default=[], metavar="ROLE=TOPIC",
                          help="read a signal from another topic, e.g. --map bit_rpm=/rig/bit_rpm (roles: "
                               "state, lateral, bit_rpm, wob, tob, wrench, top_drive_speed, top_drive_torque, hook_load, config)")
@@ -151,12 +182,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     replay = sub.add_parser("replay", help="republish a recording on ROS 2 with its timing and /clock")
     replay.add_argument("path", metavar="BAG", help="bag directory or .mcap")
-    replay.add_argument("--rate", type=_positive_seconds, default=1.0, metavar="X", help="speed factor (default 1: real time)")
+    replay.add_argument("--rate", type=_number("speed factor"), default=1.0, metavar="X", help="speed factor (default 1: real time)")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
     replay.add_argument("--no-clock", dest="clock", action="store_false", help="do not publish /clock")
-    replay.add_argument("--delay", type=float, default=1.0, metavar="S",
+    replay.add_argument("--delay", type=_non_negative_seconds, default=1.0, metavar="S",
                         help="wait before the first message so subscribers discover the publishers (default 1 s)")
-    replay.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
+    replay.add_argument("--wait-subscribers", type=_non_negative_seconds, default=0.0, metavar="S",
                         help="first wait up to S seconds until every topic has a subscriber (default 0: do not wait)")
     replay.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     replay.set_defaults(handler=_cmd_replay)
@@ -165,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     resim.add_argument("path", metavar="BAG", help="bag directory or .mcap")
     resim.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
                        help="override one value of the recorded config (repeatable)")
-    resim.add_argument("--tolerance", type=float, default=1e-6, metavar="REL",
+    resim.add_argument("--tolerance", type=_number("relative error", positive=False), default=1e-6, metavar="REL",
                        help="largest error allowed, relative to each field's peak (default 1e-6); exit 1 beyond")
     resim.add_argument("--out", metavar="PATH", help="also record the new run here")
     resim.add_argument("--overwrite", action="store_true", help="replace an existing recording at --out")
@@ -178,12 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     cil.add_argument("--controller", required=True, metavar="NAME|COMMAND",
                      help="stiff_pi, soft_torque, soft_speed, ztorque, or any command line starting a ROS 2 controller")
     cil.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML (config/scenarios/)")
-    cil.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)")
+    cil.add_argument("--duration", type=_positive_seconds, metavar="S", help="simulated seconds (default: the scenario's)")
     cil.add_argument("--baseline", default="stiff_pi", metavar="NAME|none",
                      help="controller scored alongside (default stiff_pi; none: skip)")
     cil.add_argument("--out", metavar="DIR", help="bag directory of the controller's run (default: a temporary one)")
-    cil.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="control rate (default 100)")
-    cil.add_argument("--watchdog-timeout", type=float, default=0.5, metavar="S",
+    cil.add_argument("--rate", type=_number("rate in Hz"), default=100.0, metavar="HZ", help="control rate (default 100)")
+    cil.add_argument("--watchdog-timeout", type=_non_negative_seconds, default=0.5, metavar="S",
                      help="sim_node watchdog.timeout, simulated s (default 0.5)")
     cil.add_argument("--watchdog-action", default="ramp_down", choices=("hold", "ramp_down"))
     cil.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -219,8 +250,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from drill_sim.stepping.simulator import Simulator
 
     recorder = BagRecorder(out, overwrite=args.overwrite)
-    if recorder.paths.directory.exists() and any(recorder.paths.directory.iterdir()) and not args.overwrite:
-        raise BagError(f"{recorder.paths.directory} exists and is not empty; pass --overwrite or another --out")
+    recorder.preflight(hint="; pass --overwrite or another --out")  # an unwritable --out fails before the run
     sim = Simulator(config)
     try:
         summary = run_headless(sim, args.duration, schedule, recorder, progress=args.progress)
@@ -328,11 +358,14 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     from drill_sim.io.recover import recover
 
     result = recover(args.path, keep_original=args.keep_original)
+    meta = (f"wrote {result.metadata}" if result.metadata is not None else
+            f"no metadata.yaml written: {result.mcap.parent} is not its bag directory (a bag is a directory "
+            f"holding {result.mcap.stem}.mcap and metadata.yaml)")
     if result.truncated:
-        print(f"recovered {result.mcap}: kept {result.messages} messages, dropped {result.dropped}; "
-              f"wrote {result.directory / 'metadata.yaml'}")
+        print(f"recovered {result.mcap}: kept {result.messages} messages, dropped {result.dropped}; {meta}")
     else:
-        print(f"{result.mcap} was complete ({result.messages} messages); rewrote {result.directory / 'metadata.yaml'}")
+        verb = "rewrote" if result.metadata is not None else ""
+        print(f"{result.mcap} was complete ({result.messages} messages); " + (f"{verb} {result.metadata}" if verb else meta))
     return 0
 
 
@@ -510,6 +543,11 @@ def _fail(message: str) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``drill-sim`` and ``python -m drill_sim``; returns the exit code."""
     parser = build_parser()
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit (ulimit -f) then fails a write like a full disk
+        try:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        except ValueError:  # not the main thread (an embedding caller): leave signals alone
+            pass
     try:
         args = parser.parse_args(argv)
         return int(args.handler(args))

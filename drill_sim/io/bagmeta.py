@@ -43,12 +43,12 @@ def bag_paths(out: str | os.PathLike[str]) -> BagPaths:
     return BagPaths(path, path / f"{path.name}.mcap")
 
 
-def qos_profiles(latched: bool = False) -> list[dict[str, Any]]:
-    """The offered QoS of the simulator's publishers, in rosbag2 v9 form."""
+def qos_profiles(latched: bool = False, depth: int | None = None) -> list[dict[str, Any]]:
+    """The offered QoS of one of the simulator's publishers, in rosbag2 v9 form (depth default: 1 latched, else 10)."""
     return [
         {
             "history": "keep_last",
-            "depth": 1 if latched else 10,
+            "depth": depth if depth is not None else 1 if latched else 10,
             "reliability": "reliable",
             "durability": "transient_local" if latched else "volatile",
             "deadline": dict(_INFINITE),
@@ -60,9 +60,9 @@ def qos_profiles(latched: bool = False) -> list[dict[str, Any]]:
     ]
 
 
-def qos_yaml(latched: bool = False) -> str:
+def qos_yaml(latched: bool = False, depth: int | None = None) -> str:
     """QoS as the YAML string stored in an MCAP channel's ``offered_qos_profiles``."""
-    return yaml.safe_dump(qos_profiles(latched), sort_keys=False).strip()
+    return yaml.safe_dump(qos_profiles(latched, depth), sort_keys=False).strip()
 
 
 @dataclass
@@ -121,10 +121,24 @@ def metadata_dict(
     }
 
 
+def serialized_metadata(mcap_name: str, topics: list[TopicStats], start_ns: int, end_ns: int) -> str:
+    """The inner document as YAML: what the MCAP's ``rosbag2`` metadata record holds."""
+    doc = metadata_dict(mcap_name, topics, start_ns, end_ns)
+    return yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False)
+
+
 def write_metadata(paths: BagPaths, topics: list[TopicStats], start_ns: int, end_ns: int) -> str:
-    """Write ``metadata.yaml`` atomically (tmp + rename); return the inner document as YAML."""
+    """Write ``metadata.yaml`` atomically (tmp + rename); return the inner document as YAML.
+
+    On an OSError (a full disk) the temporary file is removed, not left behind empty, and
+    the error is raised; an older ``metadata.yaml`` stays as it was.
+    """
     doc = metadata_dict(paths.mcap.name, topics, start_ns, end_ns)
     tmp = paths.metadata.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-    os.replace(tmp, paths.metadata)
+    try:
+        tmp.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+        os.replace(tmp, paths.metadata)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     return yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False)

@@ -13,6 +13,17 @@ metadata record and ``metadata.yaml``.
 
 Log time, publish time and header stamps are all SIMULATED time in nanoseconds.
 
+Faults: :meth:`BagRecorder.preflight` refuses a target that cannot be written (``/proc/x``, a
+path under a file, an existing bag) with one :class:`BagError` line before anything runs, and
+:meth:`~BagRecorder.open` does the same. A write that fails later (disk full, a file-size
+limit) never raises out of a ``write_*`` call: the recorder stops recording, cuts the file
+after the last flushed chunk (freeing the half-written one), closes it in place with a footer
+(:func:`~drill_sim.io.recover.finish_in_place`, 50 bytes, no index: readers scan it) and
+``metadata.yaml`` for what was flushed, sets :attr:`~BagRecorder.failure` (one line naming the
+file, the error and how far the bag reaches) and calls ``on_failure`` with it. Later writes are
+counted in :attr:`~BagRecorder.dropped` and discarded. The file is written unbuffered through
+:class:`_File` so a failed write leaves no stale buffer that a later close could spill.
+
 Stopping: the recorder installs no signal handler. Use it as a context manager (or call
 :meth:`BagRecorder.close` in ``finally``); a SIGINT/SIGTERM handler that raises
 ``KeyboardInterrupt``/``SystemExit`` (or sets a flag the loop checks, which is safer since it
@@ -28,14 +39,14 @@ from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
 from drill_sim.outputs import Outputs
 
 from . import topics as t
-from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, write_metadata
+from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, serialized_metadata, write_metadata
 from .errors import BagError
 from .messages import diagnostics_msg, float64_msg, outputs_to_messages, seconds_to_ns, serialize, string_msg
 from .messages import typestore
@@ -48,6 +59,40 @@ def _library() -> str:
         return "drill_sim"
 
 
+class _File:
+    """The MCAP file, unbuffered: every ``write`` reaches the OS whole or raises OSError."""
+
+    def __init__(self, path: Path) -> None:
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.position = 0
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        while view:
+            written = os.write(self.fd, view)
+            self.position += written
+            view = view[written:]
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def flush(self) -> None:
+        pass  # nothing is buffered
+
+    def fileno(self) -> int:
+        return self.fd
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            fd, self.fd = self.fd, -1
+            os.close(fd)
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err) or type(err).__name__
+
+
 class BagRecorder:
     """Writes :class:`Outputs` samples, commands and the config to one recording.
 
@@ -55,6 +100,7 @@ class BagRecorder:
     directory ``runs/x/``). ``namespace`` prefixes every topic name (root by default).
     ``flush_interval_s`` is wall-clock seconds between flushes (0 flushes after every write);
     ``fsync`` also forces each flush to disk (survives power loss, not only a killed process).
+    ``on_failure(message)`` is called once if a write fails (see the module docstring).
     Thread-safe: the ROS node may record commands from callback threads.
     """
 
@@ -68,8 +114,12 @@ class BagRecorder:
         fsync: bool = False,
         overwrite: bool = False,
         clock: Callable[[], float] = time.monotonic,
+        on_failure: Callable[[str], None] | None = None,
     ) -> None:
         self.paths: BagPaths = bag_paths(path)
+        self.on_failure = on_failure
+        self.failure: str | None = None  # why recording stopped (None: recording or closed cleanly)
+        self.dropped = 0  # messages not recorded after a failure
         self.namespace = namespace
         self.flush_interval_s = flush_interval_s
         self.fsync = fsync
@@ -82,13 +132,14 @@ class BagRecorder:
         }[compression]
         self._clock = clock
         self._lock = threading.Lock()
-        self._stream: IO[bytes] | None = None
+        self._stream: _File | None = None
         self._writer: Writer | None = None
         self._channels: dict[str, int] = {}  # relative topic name -> channel id
         self._stats: dict[str, TopicStats] = {}
         self._start_ns: int | None = None
         self._end_ns = 0
         self._last_flush = 0.0
+        self._flushed: tuple[int, dict[str, int], int | None, int] = (0, {}, None, 0)  # offset, counts, start, end
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -96,19 +147,44 @@ class BagRecorder:
     def is_open(self) -> bool:
         return self._writer is not None
 
+    def preflight(self, hint: str = "") -> None:
+        """Refuse, with one :class:`BagError` line, a target this recorder could not write.
+
+        Creates the bag directory and writes and removes a probe file in it, so an unwritable
+        path (``/proc/x``, a path under a file, a read-only file system) or an existing bag
+        (without ``overwrite``) fails before a run starts instead of after its set-up.
+        ``hint`` is appended to the existing-bag message (e.g. "; pass --overwrite").
+        """
+        directory = self.paths.directory
+        try:
+            if directory.exists() and not directory.is_dir():
+                raise BagError(f"cannot record to {self.paths.mcap}: {directory} exists and is not a directory")
+            if directory.is_dir() and any(directory.iterdir()) and not self.overwrite:
+                raise BagError(f"{directory} exists and is not empty; not overwriting{hint}")
+            directory.mkdir(parents=True, exist_ok=True)
+            probe = directory / f".write-test-{os.getpid()}"
+            probe.write_bytes(b"drill_sim")
+            probe.unlink()
+        except OSError as err:
+            raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
+
     def open(self) -> BagRecorder:
         """Create the bag directory and MCAP file and declare every topic of :mod:`.topics`."""
         if self._writer is not None:
             return self
         directory = self.paths.directory
-        if directory.exists() and any(directory.iterdir()):
-            if not self.overwrite:
-                raise BagError(f"{directory} exists and is not empty; not overwriting")
-            for child in directory.iterdir():
-                if child.is_file():
-                    child.unlink()
-        directory.mkdir(parents=True, exist_ok=True)
-        self._stream = open(self.paths.mcap, "wb")  # noqa: SIM115 - closed in close()
+        try:
+            if directory.is_dir() and any(directory.iterdir()):
+                if not self.overwrite:
+                    raise BagError(f"{directory} exists and is not empty; not overwriting")
+                for child in directory.iterdir():
+                    if child.is_file():
+                        child.unlink()
+            directory.mkdir(parents=True, exist_ok=True)
+            self._stream = _File(self.paths.mcap)
+        except OSError as err:
+            raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
+        self.failure, self.dropped = None, 0
         writer = Writer(self._stream, compression=self._compression)
         writer.start(profile="ros2", library=_library())
         store = typestore()
@@ -121,7 +197,7 @@ class BagRecorder:
                 )
             name = t.qualify(topic.name, self.namespace)
             type_hash = store.hash_rihs01(topic.msgtype)
-            qos = qos_yaml(topic.latched)
+            qos = qos_yaml(topic.latched, topic.depth)
             self._channels[topic.name] = writer.register_channel(
                 topic=name,
                 message_encoding="cdr",
@@ -130,7 +206,13 @@ class BagRecorder:
             )
             self._stats[topic.name] = TopicStats(name, topic.msgtype, type_hash, qos)
         self._writer = writer
-        self._last_flush = self._clock()
+        try:
+            writer.flush()  # header, schemas and channels: a file that recover can read from the start
+        except OSError as err:
+            self._writer = None
+            self._stream.close()
+            raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
+        self._mark_flushed()
         return self
 
     def close(self) -> None:
@@ -142,15 +224,19 @@ class BagRecorder:
             assert self._stream is not None
             try:
                 start = self._start_ns or 0
-                meta = write_metadata(self.paths, list(self._stats.values()), start, self._end_ns)
-                writer.add_metadata("rosbag2", {"serialized_metadata": meta})
+                stats = list(self._stats.values())
+                writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata(
+                    self.paths.mcap.name, stats, start, self._end_ns)})
                 writer.finish()
-                self._stream.flush()
                 if self.fsync:
                     os.fsync(self._stream.fileno())
+                write_metadata(self.paths, stats, start, self._end_ns)
+            except OSError as err:
+                self._salvage_locked(err)
             finally:
-                self._stream.close()
-                self._stream = None
+                if self._stream is not None:
+                    self._stream.close()
+                    self._stream = None
 
     def __enter__(self) -> BagRecorder:
         return self.open()
@@ -170,8 +256,7 @@ class BagRecorder:
         topic = t.topic(topic_name)
         data = serialize(msg, topic.msgtype)
         with self._lock:
-            self._write_locked(topic.name, time_ns, data)
-            self._maybe_flush_locked()
+            self._write_all_locked([(topic.name, data)], time_ns)
 
     def write_outputs(self, outputs: Outputs) -> None:
         """One sample on every output topic, all stamped with ``outputs.time``."""
@@ -181,9 +266,7 @@ class BagRecorder:
             for name, msg in outputs_to_messages(outputs).items()
         ]
         with self._lock:
-            for name, data in encoded:
-                self._write_locked(name, time_ns, data)
-            self._maybe_flush_locked()
+            self._write_all_locked(encoded, time_ns)
 
     def write_serialized(self, time_ns: int, messages: list[tuple[str, bytes]]) -> None:
         """Messages already in CDR (e.g. by ``rclpy.serialization.serialize_message``), by topic name.
@@ -192,9 +275,7 @@ class BagRecorder:
         way to record at the publish rate.
         """
         with self._lock:
-            for name, data in messages:
-                self._write_locked(t.topic(name).name, time_ns, data)
-            self._maybe_flush_locked()
+            self._write_all_locked([(t.topic(name).name, data) for name, data in messages], time_ns)
 
     def write_command(self, topic: str | t.Topic, time_s: float, value: float) -> None:
         """A command received on one of :data:`~drill_sim.io.topics.INPUT_TOPICS`."""
@@ -216,9 +297,25 @@ class BagRecorder:
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS (and the disk if ``fsync``)."""
         with self._lock:
-            self._flush_locked()
+            try:
+                self._flush_locked()
+            except OSError as err:
+                self._salvage_locked(err)
 
     # -- internals -------------------------------------------------------------------------
+
+    def _write_all_locked(self, messages: list[tuple[str, bytes]], time_ns: int) -> None:
+        """Write, then flush if due; after a failure only count what is dropped."""
+        if self.failure is not None:
+            self.dropped += len(messages)
+            return
+        try:
+            for name, data in messages:
+                self._write_locked(name, time_ns, data)
+            self._maybe_flush_locked()
+        except OSError as err:
+            self._salvage_locked(err)
+            self.dropped += len(messages)
 
     def _write_locked(self, name: str, time_ns: int, data: bytes) -> None:
         if self._writer is None:
@@ -241,6 +338,44 @@ class BagRecorder:
         if self.fsync:
             os.fsync(self._stream.fileno())
         self._last_flush = self._clock()
+        self._mark_flushed()
+
+    def _mark_flushed(self) -> None:
+        """Remember what is safely in the file: where to cut it, and what metadata.yaml then says."""
+        assert self._stream is not None
+        counts = {name: stats.message_count for name, stats in self._stats.items()}
+        self._flushed = (self._stream.tell(), counts, self._start_ns, self._end_ns)
+
+    def _salvage_locked(self, err: OSError) -> None:
+        """A write failed: stop recording, leave a readable bag of what was flushed, report once."""
+        from .recover import finish_in_place
+
+        self._writer = None
+        offset, counts, start, end = self._flushed
+        reach = f"t = {end * 1e-9:.3f} s" if start is not None else "its start (no message was flushed)"
+        outcome = f"the bag is readable up to {reach}"
+        stream, self._stream = self._stream, None
+        try:
+            if stream is not None:
+                finish_in_place(stream.fileno(), offset)
+        except OSError:
+            outcome = f"the file is cut short; run `drill-sim bag recover {self.paths.directory}` once there is space"
+        finally:
+            if stream is not None:
+                stream.close()
+        if outcome.startswith("the bag"):
+            stats = [TopicStats(s.name, s.msgtype, s.type_hash, s.offered_qos, counts.get(key, 0))
+                     for key, s in self._stats.items()]
+            try:
+                write_metadata(self.paths, stats, start or 0, end)
+            except OSError:
+                outcome += f" (no room for metadata.yaml: run `drill-sim bag recover {self.paths.directory}` later)"
+        self.failure = f"recording stopped: {self.paths.mcap}: {_reason(err)}; {outcome}"
+        if self.on_failure is not None:
+            try:
+                self.on_failure(self.failure)
+            except Exception:  # noqa: BLE001 - a reporting hook must not break the caller's loop
+                pass
 
     @property
     def directory(self) -> Path:

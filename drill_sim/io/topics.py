@@ -3,7 +3,9 @@
 Names are relative (no leading slash), as a ROS node declares them, so a node pushed into a
 namespace moves all of them together. A bag holds fully-qualified names, as rosbag2 records
 them; :func:`qualify` turns one into the other. The recorder, the reader and the ROS node all
-take their names from here, so a rename is one edit.
+take their names from here, so a rename is one edit. So is each output topic's QoS (reliable,
+durability, depth): the node's publishers and the offered QoS recorded in a bag both come from
+:class:`Topic`, so a replay (``drill-sim replay``, ``ros2 bag play``) offers what the node offered.
 
 ``bit/wrench`` convention: frame ``bit``, z along the hole axis pointing downhole (the
 drilling direction), positive rotation about +z is the drilling rotation. The wrench is the
@@ -42,7 +44,8 @@ class Topic:
     name: str
     msgtype: str
     direction: Direction
-    latched: bool = False  # transient-local durability (the config, published once)
+    latched: bool = False  # transient-local durability: a late subscriber gets the last `depth` messages
+    depth: int = 10  # history depth the node offers (and the bag records as offered QoS)
 
     @property
     def qualified(self) -> str:
@@ -50,7 +53,7 @@ class Topic:
         return qualify(self.name)
 
 
-DRILL_STATE_TOPIC = Topic("drill/state", DRILL_STATE, Direction.OUTPUT)
+DRILL_STATE_TOPIC = Topic("drill/state", DRILL_STATE, Direction.OUTPUT, latched=True)  # a late controller gets the last state
 BIT_RPM = Topic("bit/rpm", FLOAT64, Direction.OUTPUT)
 BIT_WOB = Topic("bit/wob", FLOAT64, Direction.OUTPUT)
 BIT_TOB = Topic("bit/tob", FLOAT64, Direction.OUTPUT)
@@ -59,7 +62,7 @@ TOP_DRIVE_TORQUE = Topic("top_drive/torque", FLOAT64, Direction.OUTPUT)
 HOOK_LOAD = Topic("hook_load", FLOAT64, Direction.OUTPUT)
 BIT_WRENCH = Topic("bit/wrench", WRENCH_STAMPED, Direction.OUTPUT)
 LATERAL_STATE_TOPIC = Topic("lateral/state", LATERAL_STATE, Direction.OUTPUT)
-CONFIG = Topic("drill_sim/config", STRING, Direction.OUTPUT, latched=True)
+CONFIG = Topic("drill_sim/config", STRING, Direction.OUTPUT, latched=True, depth=1)
 DIAGNOSTICS = Topic("diagnostics", DIAGNOSTIC_ARRAY, Direction.OUTPUT)  # the node's health, ~1 Hz
 
 TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT)

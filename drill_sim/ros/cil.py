@@ -51,7 +51,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError
@@ -85,7 +84,7 @@ class Scenario:
         path = Path(path)
         if not path.is_file():
             raise CilError(f"{path}: scenario file not found")
-        data = yaml.safe_load(path.read_text()) or {}
+        data = cfg.read_yaml(path, CilError) or {}
         if not isinstance(data, dict):
             raise CilError(f"{path}: a scenario is a mapping")
         unknown = set(data) - {"description", "config", "set", "duration", "score_from", "commands", "formation"}
@@ -93,6 +92,8 @@ class Scenario:
             raise CilError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
         config_path = None
         if data.get("config"):
+            if not isinstance(data["config"], str):
+                raise CilError(f"{path}: config: {data['config']!r} is not a file name")
             config_path = path.parent / data["config"]
             if not config_path.is_file():
                 config_path = config_dir() / data["config"]
@@ -101,6 +102,8 @@ class Scenario:
             raise CilError(f"{path}: commands: only top_drive_speed/top_drive_rpm and hook_load (the controller "
                            "commands the drive)")
         formation = []
+        if not isinstance(data.get("formation") or [], list):
+            raise CilError(f"{path}: formation: expected a list of {{time: T, set: {{key: value}}}}")
         for i, item in enumerate(data.get("formation") or []):
             if not isinstance(item, dict) or "time" not in item or not isinstance(item.get("set"), dict):
                 raise CilError(f"{path}: formation[{i}]: expected {{time: T, set: {{key: value}}}}")
@@ -110,9 +113,13 @@ class Scenario:
                     values[str(key)] = float(value)  # YAML reads 1.6e8 (no dot) as a string
                 except (TypeError, ValueError):
                     raise CilError(f"{path}: formation[{i}].set.{key}: {value!r} is not a number") from None
-            formation.append((float(item["time"]), values))
-        scenario = cls(path, str(data.get("description", "")), config_path, [str(s) for s in data.get("set") or []],
-                       float(data.get("duration", 30.0)), float(data.get("score_from", 0.0)), schedule,
+            formation.append((_seconds(item["time"], f"{path}: formation[{i}].time", zero=True), values))
+        overrides = data.get("set") or []
+        if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+            raise CilError(f"{path}: set: expected a list of key=value strings")
+        scenario = cls(path, str(data.get("description", "")), config_path, overrides,
+                       _seconds(data.get("duration", 30.0), f"{path}: duration"),
+                       _seconds(data.get("score_from", 0.0), f"{path}: score_from", zero=True), schedule,
                        sorted(formation, key=lambda f: f[0]))
         scenario.config()  # refuse a bad config now
         return scenario
@@ -123,6 +130,16 @@ class Scenario:
     def setpoint(self, t: float) -> float:
         """The driller's drive-speed setpoint at ``t`` [rad/s] (0 before the first entry)."""
         return self.schedule.commands_at(t).get(SPEED, 0.0)
+
+
+def _seconds(value: Any, where: str, zero: bool = False) -> float:
+    """A scenario time: a finite number of seconds, > 0 (or >= 0 with ``zero``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise CilError(f"{where}: {value!r} is not a number of seconds")
+    number = float(value)
+    if not math.isfinite(number) or number < 0 or (number == 0 and not zero):
+        raise CilError(f"{where}: {value!r} must be a {'non-negative' if zero else 'positive'} number of seconds")
+    return number
 
 
 @dataclass

@@ -16,7 +16,9 @@ returns the partial :class:`RunSummary` with ``interrupted=True``. A second sign
 ``KeyboardInterrupt`` at once, for a loop that is stuck. The handlers are installed for the
 duration of the run only (and only in the main thread, where Python allows it) and the
 previous ones are restored. Any exception, :class:`~drill_sim.errors.SolverError` included,
-also closes the recording, so what was recorded stays a valid bag, and is re-raised.
+also closes the recording, so what was recorded stays a valid bag, and is re-raised; a
+recording that fails (disk full) ends the run with a :class:`~drill_sim.io.errors.BagError`
+naming how far the bag reaches.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 from drill_sim.analysis import metrics
 from drill_sim.config import DriveMode, dump
 from drill_sim.io import topics
+from drill_sim.io.errors import BagError
 from drill_sim.io.recorder import BagRecorder
 
 from drill_sim.outputs import Outputs
@@ -319,6 +322,8 @@ def _sample(sim: Simulator, buffer: _SampleBuffer, recorder: BagRecorder | None)
     buffer.add(out)
     if recorder is not None:
         recorder.write_outputs(out)
+        if recorder.failure is not None:  # a headless run exists to be recorded: stop it (the bag is kept)
+            raise BagError(f"at t = {sim.time:.3f} s: {recorder.failure}")
 
 
 def _summary(
