@@ -3,8 +3,11 @@
 Messages are published as the recorded CDR bytes (no decode/encode), each at
 ``start + (log_time − first log time) / rate`` of the wall clock, with ``/clock`` carrying the
 log time before each new time stamp (run consumers with ``use_sim_time:=true``). The QoS of
-each publisher is the recorded offered QoS (reliability, durability: the config topic is
-transient-local, so a late subscriber still gets it). A topic whose message type has no
+each publisher is the recorded offered QoS (reliability, durability: the config topic and
+``drill/state`` are transient-local, so a late subscriber still gets them), and at least the
+QoS the node offers on a drill_sim topic (:mod:`drill_sim.io.topics`): a bag recorded before
+``drill/state`` was recorded as transient-local still replays to our controllers, whose
+transient-local subscription a volatile publisher could not match. A topic whose message type has no
 Python package installed (``import <pkg>.msg`` fails) is skipped with one line on stderr.
 ``delay`` seconds pass before the first message so subscribers can discover the publishers;
 ``wait_subscribers`` (seconds, 0: off) first waits until every topic has a subscriber.
@@ -55,8 +58,12 @@ def _qos(conn: Any) -> Any:
         reliable = getattr(q.reliability, "name", "RELIABLE") != "BEST_EFFORT"
         latched = getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
         depth = max(int(getattr(q, "depth", 10) or 10), 10) if latched else 100
-    if conn.topic.strip("/").endswith("drill_sim/config"):
-        latched = True
+    from drill_sim.io.topics import ALL_TOPICS
+
+    name = conn.topic.strip("/")
+    for topic in ALL_TOPICS:
+        if topic.latched and not latched and (name == topic.name or name.endswith("/" + topic.name)):
+            latched, depth = True, max(10, topic.depth)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,

@@ -7,6 +7,16 @@ streams NaN at 1 kHz must not flood the log; the count of suppressed warnings is
 one and in ``diagnostics``). Every message is recorded as received, refused ones included,
 stamped with the simulated time at which it arrived: the bag then shows what the controller
 actually sent.
+
+No command is dropped silently. The queue holds :data:`QUEUE_DEPTH` messages per topic (one
+second of a 1 kHz controller), and each callback drains everything already queued on its
+topic (rclpy's executor takes one message per wait, ~1 ms here, so one message per callback
+caps a node near 1 kHz, and the fast-mode loop at one per publish period). What is lost all
+the same is counted two ways: gaps in each publisher's sequence numbers (a reliable KEEP_LAST
+writer that overruns the queue skips samples without DDS calling it a loss), and rclpy's
+``message_lost`` event (samples the middleware reports lost, e.g. from best-effort
+publishers). Both are in ``diagnostics`` (``commands_lost``, ``commands_lost_dds``) and so in
+the bag.
 """
 
 from __future__ import annotations
@@ -14,6 +24,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from typing import Any
+
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
@@ -24,6 +37,8 @@ from drill_sim.io.recorder import BagRecorder
 from drill_sim.stepping.simulator import Simulator
 
 WARN_INTERVAL_S = 2.0  # wall seconds between warnings per topic
+QUEUE_DEPTH = 1000  # messages per command topic: 1 s of a 1 kHz controller
+DRAIN_LIMIT = 10_000  # most queued messages one callback takes (the queue holds far fewer)
 
 
 class _Throttle:
@@ -62,20 +77,59 @@ class CommandInputs:
         self.received = {topic.name: 0 for topic in t.INPUT_TOPICS}
         self.refused = 0
         self.last_refusal = ""
+        self.lost = 0  # sequence-number gaps: messages a publisher sent that never arrived
+        self.lost_dds = 0  # what the middleware's message_lost event reported
+        self._last_sequence: dict[tuple[str, bytes], int] = {}
         self._throttles = {topic.name: _Throttle(WARN_INTERVAL_S) for topic in t.INPUT_TOPICS}
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self._lost_throttle = _Throttle(WARN_INTERVAL_S)
+        qos = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         setters: dict[str, Callable[[Simulator, float], None]] = {
             t.TOP_DRIVE_SPEED_CMD.name: Simulator.set_speed_command,
             t.TOP_DRIVE_TORQUE_CMD.name: Simulator.set_torque_command,
             t.HOOK_LOAD_CMD.name: Simulator.set_hook_load_command,
         }
-        self.subscriptions = [
-            node.create_subscription(Float64, name, self._callback(name, setter), qos)
-            for name, setter in setters.items()
-        ]
+        self.subscriptions: dict[str, Any] = {}
+        for name, setter in setters.items():
+            events = SubscriptionEventCallbacks(message_lost=lambda info, n=name: self._dds_lost(n, info))
+            self.subscriptions[name] = node.create_subscription(Float64, name, self._callback(name, setter), qos,
+                                                                event_callbacks=events)
 
-    def _callback(self, name: str, setter: Callable[[Simulator, float], None]) -> Callable[[Float64], None]:
-        def receive(msg: Float64) -> None:
+    def _dds_lost(self, name: str, info: Any) -> None:
+        self.lost_dds += int(info.total_count_change)
+        self._warn_lost(name)
+
+    def _warn_lost(self, name: str) -> None:
+        if self._lost_throttle.allow():
+            self._node.get_logger().warning(
+                f"commands lost on {self._node.resolve_topic_name(name)}: {self.lost} by sequence gaps, "
+                f"{self.lost_dds} reported by the middleware so far (a controller faster than the node takes them)")
+
+    def _sequence(self, name: str, info: Any) -> None:
+        """Count the gap since this publisher's previous message (publication sequence numbers)."""
+        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        gid = info.get("publisher_gid") if isinstance(info, dict) else None
+        if sequence is None or not gid:
+            return
+        key = (name, bytes(gid["data"]) if isinstance(gid, dict) else bytes(gid))
+        previous = self._last_sequence.get(key)
+        self._last_sequence[key] = sequence
+        if previous is not None and sequence > previous + 1:
+            self.lost += sequence - previous - 1
+            self._warn_lost(name)
+
+    def _callback(self, name: str, setter: Callable[[Simulator, float], None]) -> Callable[[Float64, Any], None]:
+        def drain(msg: Float64, info: Any) -> None:
+            handle(msg, info)
+            subscription = self.subscriptions[name]
+            for _ in range(DRAIN_LIMIT):  # the rest of the queue, without a wait per message
+                with subscription.handle:
+                    taken = subscription.handle.take_message(Float64, False)
+                if taken is None:
+                    return
+                handle(*taken)
+
+        def handle(msg: Float64, info: Any) -> None:
+            self._sequence(name, info)
             self.received[name] += 1
             if self._recorder is not None:
                 self._recorder.write_command(name, self._now(), msg.data)
@@ -95,4 +149,4 @@ class CommandInputs:
                 return
             self._on_command(True)
 
-        return receive
+        return drain

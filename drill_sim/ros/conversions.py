@@ -17,6 +17,7 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
 
@@ -33,6 +34,12 @@ def custom_messages() -> tuple[ModuleType, ModuleType] | None:
     except ImportError:
         return None
     return msg, srv
+
+
+def qos(topic: t.Topic) -> QoSProfile:
+    """The QoS the node offers on ``topic`` (and the bag records): reliable, keep-last ``depth``."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topic.depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if topic.latched else DurabilityPolicy.VOLATILE)
 
 
 def stamp(time_s: float) -> Time:

@@ -9,7 +9,9 @@ it and report the :class:`~drill_sim.errors.ConfigError` message as the rejectio
 
 Typing is dynamic (an integer for a float key is fine, pydantic does the checking), because
 ``ros2 param set ... 160000000`` sends an integer and a type-mismatch refusal would hide the
-real reason.
+real reason. What is not one number is refused by this module before the config sees it, with
+the type named: an array (``'[1,2]'``), a boolean (``true``), bytes. A refusal never raises out
+of the callback (an exception there would kill the node): anything unexpected is refused too.
 """
 
 from __future__ import annotations
@@ -54,17 +56,28 @@ class RuntimeParameters:
         self.rejected = 0
         node.add_on_set_parameters_callback(self._on_set)
 
+    def _refuse(self, reason: str) -> SetParametersResult:
+        self.rejected += 1
+        self._node.get_logger().warning(f"parameter update refused: {reason}")
+        return SetParametersResult(successful=False, reason=reason)
+
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        updates = {p.name: p.value for p in params if p.name in self._keys}
-        if not updates:
+        ours = [p for p in params if p.name in self._keys]
+        if not ours:
             return SetParametersResult(successful=True)
+        for p in ours:
+            kind = p.type_
+            if kind not in (Parameter.Type.DOUBLE, Parameter.Type.INTEGER, Parameter.Type.STRING):
+                name = kind.name.lower().replace("_", " ")
+                return self._refuse(f"{p.name}: a {name} value is not accepted (expected one number)")
+        updates = {p.name: p.value for p in ours}
         try:
             before = self._sim.config
             new = self._sim.retune(updates)  # validates everything first; no change on error
         except ConfigError as err:
-            self.rejected += 1
-            self._node.get_logger().warning(f"parameter update refused: {err}")
-            return SetParametersResult(successful=False, reason=str(err))
+            return self._refuse(str(err))
+        except Exception as err:  # noqa: BLE001 - a bug here must refuse the update, not kill the rig
+            return self._refuse(f"{', '.join(updates)}: {type(err).__name__}: {err}")
         if new is not before:
             changed = ", ".join(f"{k}={v}" for k, v in updates.items())
             self._node.get_logger().info(f"parameters changed at t = {self._sim.time:.3f} s: {changed}")

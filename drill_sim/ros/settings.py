@@ -3,17 +3,26 @@
 These are read-only after start: changing the stepping mode or the recording path of a
 running simulation has no sensible meaning. The *rig* parameters that may change at run time
 are handled by :mod:`drill_sim.ros.runtime_params`.
+
+They are declared with dynamic typing and checked here, so ``-p publish_rate:=5`` (an integer
+for a float) is simply 5.0 and ``-p set:=notalist`` is one :class:`ConfigError` line instead of
+rclpy's ``InvalidParameterTypeException`` traceback. Rates and periods are bounded
+(:data:`RATE_RANGE`, :data:`PERIOD_RANGE`): a publish period or control period is one batch of
+physics between callbacks, and a day-long one would be a node that answers nothing.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from enum import Enum
 from pathlib import Path
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from drill_sim import config as cfg
@@ -46,8 +55,34 @@ class NodeSettings:
     watchdog_ramp_rate: float  # rad/s²
 
 
-def _read_only(description: str, kind: int) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=True, type=kind)
+RATE_RANGE = (0.01, 10_000.0)  # Hz: publish_rate (0 = output.rate)
+PERIOD_RANGE = (1e-5, 10.0)  # s: control_period (0 = one publish period)
+WATCHDOG_MAX_S = 3600.0  # s: watchdog.timeout
+
+
+def _read_only(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True, dynamic_typing=True)
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{key}: {value!r} is not a number")
+    number = float(value)
+    if not math.isfinite(number) or number < 0:
+        raise ConfigError(f"{key}: {value!r} must be a finite number >= 0")
+    return number
+
+
+def _text(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(f"{key}: {value!r} is not a string")
+    return value
+
+
+def _within(key: str, value: float, low: float, high: float, unit: str, zero_means: str) -> float:
+    if value and not low <= value <= high:
+        raise ConfigError(f"{key}: {value:g} {unit} is outside [{low:g}, {high:g}] {unit} (0: {zero_means})")
+    return value
 
 
 def default_config_path() -> Path | None:
@@ -59,26 +94,32 @@ def default_config_path() -> Path | None:
     return path if path.is_file() else None
 
 
-def default_record_path(now: datetime | None = None) -> Path:
+def default_record_path(now: datetime | None = None, pid: int | None = None) -> Path:
+    """``runs/sim_node-<UTC time>-<pid>.mcap``: two nodes started in the same second do not collide."""
     stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
-    return Path("runs") / f"sim_node-{stamp}.mcap"
+    return Path("runs") / f"sim_node-{stamp}-{os.getpid() if pid is None else pid}.mcap"
 
 
 def declare(node: Node) -> NodeSettings:
     """Declare the node parameters and return them checked; raises ConfigError on a bad value."""
-    s, d, i = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING_ARRAY
     get = {
-        "config": node.declare_parameter("config", "", _read_only("rig YAML; empty: config/default.yaml", s)),
-        "set": node.declare_parameter("set", [""], _read_only("key=value overrides applied at start", i)),
-        "mode": node.declare_parameter("mode", "realtime", _read_only("realtime | fast | lockstep", s)),
-        "publish_rate": node.declare_parameter("publish_rate", 0.0, _read_only("Hz; 0: output.rate", d)),
-        "control_period": node.declare_parameter("control_period", 0.0, _read_only("s, lockstep; 0: 1/publish_rate", d)),
-        "record": node.declare_parameter("record", "", _read_only("bag path; empty: runs/<time>; none: off", s)),
-        "watchdog.timeout": node.declare_parameter("watchdog.timeout", 0.0, _read_only("s of command silence; 0 off", d)),
-        "watchdog.action": node.declare_parameter("watchdog.action", "hold", _read_only("hold | ramp_down", s)),
-        "watchdog.ramp_rate": node.declare_parameter("watchdog.ramp_rate", 1.0, _read_only("rad/s² for ramp_down", d)),
+        "config": node.declare_parameter("config", "", _read_only("rig YAML; empty: config/default.yaml")),
+        "set": node.declare_parameter("set", [""], _read_only("key=value overrides applied at start")),
+        "mode": node.declare_parameter("mode", "realtime", _read_only("realtime | fast | lockstep")),
+        "publish_rate": node.declare_parameter("publish_rate", 0.0, _read_only("Hz; 0: output.rate")),
+        "control_period": node.declare_parameter("control_period", 0.0, _read_only("s, lockstep; 0: 1/publish_rate")),
+        "record": node.declare_parameter("record", "", _read_only("bag path; empty: runs/<time>; none: off")),
+        "watchdog.timeout": node.declare_parameter("watchdog.timeout", 0.0, _read_only("s of command silence; 0 off")),
+        "watchdog.action": node.declare_parameter("watchdog.action", "hold", _read_only("hold | ramp_down")),
+        "watchdog.ramp_rate": node.declare_parameter("watchdog.ramp_rate", 1.0, _read_only("rad/s² for ramp_down")),
     }
     value = {k: p.value for k, p in get.items()}
+    for key in ("config", "mode", "record", "watchdog.action"):
+        value[key] = _text(key, value[key])
+    overrides = value["set"]
+    if isinstance(overrides, str) or not all(isinstance(item, str) for item in (overrides or [])):
+        raise ConfigError(f"set: expected a list of key=value strings, e.g. set:=\"['top_drive.inertia=800']\", "
+                          f"got {overrides!r}")
     try:
         mode = Mode(value["mode"])
     except ValueError:
@@ -88,13 +129,15 @@ def declare(node: Node) -> NodeSettings:
     except ValueError:
         raise ConfigError(f"watchdog.action: {value['watchdog.action']!r} is not hold or ramp_down") from None
     for key in ("publish_rate", "control_period", "watchdog.timeout", "watchdog.ramp_rate"):
-        if not math.isfinite(value[key]) or value[key] < 0:
-            raise ConfigError(f"{key}: {value[key]!r} must be a finite number >= 0")
+        value[key] = _number(key, value[key])
+    _within("publish_rate", value["publish_rate"], *RATE_RANGE, "Hz", "output.rate")
+    _within("control_period", value["control_period"], *PERIOD_RANGE, "s", "one publish period")
+    _within("watchdog.timeout", value["watchdog.timeout"], 1e-6, WATCHDOG_MAX_S, "s", "off")
     record_text = value["record"].strip()
     record = None if record_text.lower() == "none" else Path(record_text) if record_text else default_record_path()
     return NodeSettings(
         config_path=Path(value["config"]) if value["config"] else default_config_path(),
-        overrides=tuple(item for item in value["set"] if item.strip()),
+        overrides=tuple(item for item in (overrides or []) if item.strip()),
         mode=mode,
         publish_rate=value["publish_rate"] or None,
         control_period=value["control_period"] or None,

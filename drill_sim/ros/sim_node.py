@@ -18,17 +18,26 @@ Modes (parameter ``mode``):
 * ``lockstep``: advances one control period only when asked: on ``~/step`` (``periods``
   control periods), or when a command (valid or refused) arrives after the latest published
   state, so a controller answering each state with one command gets identical results on
-  every run. ``/clock`` is published after each advance.
+  every run. ``/clock`` is published after each advance. One ``~/step`` may ask for at most
+  :data:`MAX_STEP_S` simulated seconds (more is refused, the reply says how many periods fit);
+  while it runs, diagnostics keep coming and a stop signal ends it after the current period.
 
 Recording (parameter ``record``): a rosbag2/MCAP bag via
 :class:`~drill_sim.io.recorder.BagRecorder`: every command as received (refused ones
 included, stamped with the node time at receipt), every published sample, and the resolved
 config on ``drill_sim/config`` at t = 0, after every accepted parameter change and after
-every reset (each message is the whole config then in force).
+every reset (each message is the whole config then in force). The path is checked before the
+simulator is built (an unwritable one stops the node at start with one line). If a write fails
+later (disk full) the node logs one error line, diagnostics go to ERROR with the reason, the
+bag is left readable up to its last flushed chunk, and the rig keeps running unrecorded.
 
 Stopping: SIGINT and SIGTERM only set a flag (rclpy's own handlers are not installed, so no
 exception can land in the middle of a bag write); the spin loop sees it within 50 ms, the
-bag is closed with its index and ``metadata.yaml``. A second signal aborts at once.
+bag is closed with its index and ``metadata.yaml``. A second signal aborts at once. Physics
+runs in chunks of about :data:`CHUNK_BUDGET_S` wall seconds
+(:class:`~drill_sim.stepping.run.StepChunker`) with the flag checked between them, so a long
+publish period, control period or ``~/step`` on any mesh and time step still stops within a
+second.
 """
 
 from __future__ import annotations
@@ -38,12 +47,13 @@ import signal
 import sys
 import time
 from dataclasses import replace
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ConditionReachedException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
@@ -66,7 +76,7 @@ from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
 from drill_sim.ros.timing import RateMeter, RealtimeClock, StepTimes
 from drill_sim.ros.watchdog import Watchdog
 from drill_sim.outputs import Outputs
-from drill_sim.stepping.run import StopRequest
+from drill_sim.stepping.run import StepChunker, StopRequest
 from drill_sim.stepping.simulator import Simulator
 
 NODE_NAME = "sim_node"
@@ -74,6 +84,9 @@ DIAGNOSTICS_PERIOD_S = 1.0  # wall clock
 LAG_WARN_S = 0.25  # realtime: warn when this far behind the wall clock
 BATCH_BUDGET_S = 0.05  # realtime: longest catch-up batch before callbacks get a turn
 LOG_THROTTLE_S = 5.0
+CHUNK_BUDGET_S = 0.1  # wall seconds of physics between two looks at the stop flag
+MAX_STEP_S = 60.0  # simulated seconds one ~/step may ask for
+DRAIN_BUDGET_S = 0.02  # fast mode: wall seconds of callbacks between two publish periods
 
 
 class SimNode(Node):
@@ -82,6 +95,10 @@ class SimNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.settings = st.declare(self)
+        self.should_stop: Callable[[], bool] = lambda: False  # set by spin(): a stop signal arrived
+        self._stopped = False  # a batch was cut short by should_stop
+        self._chunk = StepChunker(CHUNK_BUDGET_S)
+        self.recorder = self._make_recorder()  # an unwritable path fails here, before the statics
         config = declare_start_values(self, st.load_config(self.settings))
         self.sim = Simulator(config)
         dt = self.sim.dt
@@ -93,7 +110,7 @@ class SimNode(Node):
         self.mode = self.settings.mode
         self._offset = 0.0  # node time = offset + simulated time
         self._custom = conv.custom_messages()
-        self.recorder = self._open_recorder(config)
+        self._open_recorder(config)
         self.step_times = StepTimes()
         self.rate = RateMeter(0.0)
         self.realtime: RealtimeClock | None = None
@@ -103,6 +120,8 @@ class SimNode(Node):
         self.published = 0
         self._awaiting_command = False  # lockstep: a state is out, the next command advances
         self._last_warn: dict[str, float] = {}
+        self._last_diagnostics = time.monotonic()
+        self._recent = {name: diag.Recent() for name in ("late", "refused", "lost")}
         self._last_outputs = self._outputs()
         self._create_publishers()
         self.inputs = CommandInputs(self, lambda: self.sim, self.now_s, self.recorder, self._on_command)
@@ -127,31 +146,39 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ set-up
 
-    def _open_recorder(self, config: cfg.Config) -> BagRecorder | None:
+    def _make_recorder(self) -> BagRecorder | None:
         if self.settings.record is None:
             return None
-        recorder = BagRecorder(self.settings.record, namespace=self.get_namespace()).open()
-        recorder.write_config(cfg.dump(config), 0.0)
+        recorder = BagRecorder(self.settings.record, namespace=self.get_namespace(), on_failure=self._recording_failed)
+        recorder.preflight()
         return recorder
 
+    def _open_recorder(self, config: cfg.Config) -> None:
+        if self.recorder is not None:
+            self.recorder.open()
+            self.recorder.write_config(cfg.dump(config), 0.0)
+
+    def _recording_failed(self, message: str) -> None:
+        self.get_logger().error(f"{message}; the rig keeps running unrecorded")
+
     def _create_publishers(self) -> None:
-        out = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        state = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)  # a late controller gets the last state
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # QoS from drill_sim.io.topics: the same profile the recorder writes as offered QoS
         self._scalar_pubs = {
-            name: self.create_publisher(WrenchStamped if name == t.BIT_WRENCH.name else Float64, name, out)
-            for name in (t.BIT_RPM.name, t.BIT_WOB.name, t.BIT_TOB.name, t.TOP_DRIVE_SPEED.name,
-                         t.TOP_DRIVE_TORQUE.name, t.HOOK_LOAD.name, t.BIT_WRENCH.name)
+            topic.name: self.create_publisher(WrenchStamped if topic is t.BIT_WRENCH else Float64, topic.name,
+                                              conv.qos(topic))
+            for topic in (t.BIT_RPM, t.BIT_WOB, t.BIT_TOB, t.TOP_DRIVE_SPEED, t.TOP_DRIVE_TORQUE, t.HOOK_LOAD,
+                          t.BIT_WRENCH)
         }
         self._state_pub = self._lateral_pub = None
         if self._custom is not None:
             msg = self._custom[0]
-            self._state_pub = self.create_publisher(msg.DrillState, t.DRILL_STATE_TOPIC.name, state)
-            self._lateral_pub = self.create_publisher(msg.LateralState, t.LATERAL_STATE_TOPIC.name, out)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", out)
-        self._config_pub = self.create_publisher(String, t.CONFIG.name, latched)
+            self._state_pub = self.create_publisher(msg.DrillState, t.DRILL_STATE_TOPIC.name,
+                                                    conv.qos(t.DRILL_STATE_TOPIC))
+            self._lateral_pub = self.create_publisher(msg.LateralState, t.LATERAL_STATE_TOPIC.name,
+                                                      conv.qos(t.LATERAL_STATE_TOPIC))
+        out = conv.qos(t.DIAGNOSTICS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, t.DIAGNOSTICS.name, out)
+        self._config_pub = self.create_publisher(String, t.CONFIG.name, conv.qos(t.CONFIG))
         self._config_pub.publish(conv.string(cfg.dump(self.sim.config)))
         self._clock_pub = (self.create_publisher(Clock, "/clock", out)
                            if self.mode in (st.Mode.FAST, st.Mode.LOCKSTEP) else None)
@@ -195,24 +222,35 @@ class SimNode(Node):
     # ------------------------------------------------------------------ stepping
 
     def _run_steps(self, count: int) -> bool:
-        """``count`` physics steps in one :meth:`Simulator.advance` batch, timed.
+        """``count`` physics steps in :meth:`Simulator.advance` chunks of ~``CHUNK_BUDGET_S``, timed.
 
         On a :class:`SolverError` the simulator keeps its last good state (the steps before the
         failing one are kept) and False is returned; the error goes to the log and diagnostics.
+        A stop signal between chunks ends the batch early: ``_stopped`` is set and True returned
+        (callers then publish nothing for the unfinished period).
         """
-        first, start = self.sim.state.steps, time.perf_counter()
-        try:
-            self.sim.advance(count * self.sim.dt)
-        except SolverError as err:
-            self.solver_errors += 1
-            self.last_error = str(err)
-            self.failing = True
-            self._warn_throttled("solver", f"solver error, keeping the last good state: {err}")
-            return False
-        finally:
-            done = self.sim.state.steps - first
-            if done:
-                self.step_times.add(time.perf_counter() - start, done)
+        target = self.sim.state.steps + count
+        while self.sim.state.steps < target:
+            if self.should_stop():
+                self._stopped = True
+                return True
+            first, start = self.sim.state.steps, time.perf_counter()
+            try:
+                self.sim.advance(min(target - first, self._chunk.steps) * self.sim.dt)
+            except SolverError as err:
+                self.solver_errors += 1
+                self.last_error = str(err)
+                self.failing = True
+                self._warn_throttled("solver", f"solver error, keeping the last good state: {err}")
+                return False
+            finally:
+                done = self.sim.state.steps - first
+                if done:
+                    elapsed = time.perf_counter() - start
+                    self.step_times.add(elapsed, done)
+                    self._chunk.measured(done, elapsed)
+            if self.sim.state.steps < target:
+                self._diagnostics_if_due()
         self.failing = False
         return True
 
@@ -242,6 +280,8 @@ class SimNode(Node):
             to_boundary = self.decimation - first % self.decimation
             ok = self._run_steps(min(due - first, to_boundary))
             rt.finished(first, sim.state.steps, time.perf_counter())
+            if self._stopped:
+                return
             if sim.state.steps % self.decimation == 0 and sim.state.steps != first:
                 self._sample_done(self.publish_period)
             if not ok or time.perf_counter() > deadline:
@@ -256,21 +296,39 @@ class SimNode(Node):
         if not self._run_steps(self.decimation):
             self._publish(self._last_outputs, record=False)
             return False
+        if self._stopped:
+            return False
         self._sample_done(self.publish_period)
         return True
 
     def advance_control_periods(self, periods: int) -> tuple[bool, str]:
-        """Lockstep: ``periods`` control periods, publishing after each."""
-        for _ in range(max(1, periods)):
+        """Lockstep: ``periods`` control periods (0 means 1), publishing after each.
+
+        More than :data:`MAX_STEP_S` simulated seconds in one call is refused (the reply says
+        how many periods fit); a stop signal ends the call after the period in progress.
+        """
+        periods = max(1, int(periods))
+        period_s = self.control_steps * self.sim.dt
+        most = max(1, int(MAX_STEP_S / period_s + 1e-9))
+        if periods > most:
+            return False, (f"periods {periods} asks for {periods * period_s:.6g} s of simulated time; at most "
+                           f"{MAX_STEP_S:g} s ({most} periods of {period_s:g} s) per call, call again for more")
+        for done in range(periods):
+            if self.should_stop():
+                return False, f"stopping on a signal after {done} of {periods} period(s)"
             if not self._run_steps(self.control_steps):
                 self._publish(self._last_outputs, record=False)
                 return False, self.last_error
-            self._sample_done(self.control_steps * self.sim.dt)
-        return True, f"advanced {max(1, periods)} control period(s)"
+            if self._stopped:
+                return False, f"stopping on a signal after {done} of {periods} period(s)"
+            self._sample_done(period_s)
+            self._diagnostics_if_due()
+        return True, f"advanced {periods} control period(s)"
 
     # ------------------------------------------------------------------ callbacks
 
     def _on_command(self, valid: bool) -> None:
+        self.watchdog.arm(self.now_s())  # a controller sending only NaN trips it too
         if valid:
             self.watchdog.feed(self.now_s())
         if self.mode is st.Mode.LOCKSTEP and self._awaiting_command:
@@ -307,7 +365,13 @@ class SimNode(Node):
         response.state = conv.drill_state(self._custom[0], self._last_outputs)
         return response
 
+    def _diagnostics_if_due(self) -> None:
+        """Inside a long batch or ~/step, where the diagnostics timer cannot fire."""
+        if time.monotonic() - self._last_diagnostics >= DIAGNOSTICS_PERIOD_S:
+            self._publish_diagnostics()
+
     def _publish_diagnostics(self) -> None:
+        self._last_diagnostics = time.monotonic()
         if self.recorder is not None:
             self.recorder.flush()  # an idle lockstep node writes nothing, so flush here too (kill -9)
         self.rate.sample(self.sim.time + self._offset)
@@ -324,11 +388,17 @@ class SimNode(Node):
             commands_received=sum(self.inputs.received.values()), commands_refused=self.inputs.refused,
             last_refusal=self.inputs.last_refusal, parameter_rejections=self.parameters.rejected,
             watchdog=self.watchdog.state,
-            recording=str(self.recorder.directory) if self.recorder else "off",
+            recording=(("stopped: " if self.recorder.failure else "") + str(self.recorder.directory)
+                       if self.recorder else "off"),
+            recording_error=self.recorder.failure or "" if self.recorder else "",
+            commands_lost=self.inputs.lost, commands_lost_dds=self.inputs.lost_dds,
+            recent_late_steps=self._recent["late"].update(rt.late_steps if rt else 0),
+            recent_refused=self._recent["refused"].update(self.inputs.refused),
+            recent_lost=self._recent["lost"].update(self.inputs.lost + self.inputs.lost_dds),
         )
         status = diag.status(self.get_fully_qualified_name(), health, LAG_WARN_S)
         self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
-        if self.recorder is not None:  # the bag shows refusals, watchdog trips and solver trouble too
+        if self.recorder is not None and not self.recorder.failure:  # the bag shows refusals, trips, solver trouble
             self.recorder.write_diagnostics(self.now_s(), status.name, int.from_bytes(status.level, "little")
                                             if isinstance(status.level, bytes) else int(status.level),
                                             status.message, {kv.key: kv.value for kv in status.values})
@@ -339,7 +409,8 @@ class SimNode(Node):
         late = f", late steps {rt.late_steps}" if rt else ""
         return (f"simulated {self.now_s():.3f} s, {self.step_times.total_steps} steps, {self.published} samples "
                 f"published, step p50/p99/max {p50 * 1e3:.3f}/{p99 * 1e3:.3f}/{pmax * 1e3:.3f} ms{late}, "
-                f"{self.solver_errors} solver errors, {self.inputs.refused} commands refused")
+                f"{self.solver_errors} solver errors, {self.inputs.refused} commands refused, "
+                f"{self.inputs.lost + self.inputs.lost_dds} lost")
 
     def close(self) -> None:
         """Close the recording (idempotent); call before destroying the node."""
@@ -347,13 +418,35 @@ class SimNode(Node):
             self.recorder.close()
 
 
+def run_ready_callbacks(executor: SingleThreadedExecutor, budget_s: float = DRAIN_BUDGET_S) -> int:
+    """Run every callback that is ready now (for at most ``budget_s``); returns how many ran.
+
+    ``spin_once(0)`` runs one and costs a wait-set rebuild (~1 ms here) each time; one wait
+    here yields all that is ready, so commands, services and timers all get their turn between
+    two fast-mode periods.
+    """
+    deadline = time.monotonic() + budget_s
+    ran = 0
+    while time.monotonic() < deadline:
+        try:
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0)
+        except (TimeoutException, ShutdownException, ConditionReachedException):
+            break
+        handler()
+        if handler.exception() is not None:
+            raise handler.exception()
+        ran += 1
+    return ran
+
+
 def spin(node: SimNode, executor: SingleThreadedExecutor, stop: StopRequest) -> None:
     """Run the node until a stop signal or an external shutdown."""
+    node.should_stop = lambda: stop.signum is not None
     executor.add_node(node)
     if node.mode is st.Mode.FAST:
         while stop.signum is None and rclpy.ok():
             node.advance_period()
-            executor.spin_once(timeout_sec=0)  # commands, services, the diagnostics timer
+            run_ready_callbacks(executor)  # commands, services, the diagnostics timer
     else:
         while stop.signum is None and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
@@ -361,10 +454,16 @@ def spin(node: SimNode, executor: SingleThreadedExecutor, stop: StopRequest) -> 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point ``sim_node``: ``sim_node --ros-args -p mode:=lockstep -p set:="['a.b=1']"``."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, stop)
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit then fails a write like a full disk (handled)
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as err:  # noqa: BLE001 - bad --ros-args: one line, not a traceback
+        print(f"sim_node: error: cannot start ROS: {' '.join(str(err).split())}", file=sys.stderr)
+        return 2
     node: SimNode | None = None
     code = 0
     try:
@@ -375,6 +474,9 @@ def main(args: list[str] | None = None) -> int:
             node.get_logger().info(f"stopping on signal {stop.signum}")
     except (DrillSimError, BagError) as err:
         print(f"sim_node: error: {err}", file=sys.stderr)
+        code = 2
+    except ParameterException as err:  # a parameter rclpy itself refuses (e.g. a malformed name)
+        print(f"sim_node: error: {' '.join(str(err).split())}", file=sys.stderr)
         code = 2
     except KeyboardInterrupt:
         code = 130

@@ -2,8 +2,10 @@
 
 Measured on the *simulated* clock, so fast and lockstep runs behave the same on every run
 and a controller on ``use_sim_time`` sees the timeout it configured. Armed by the first
-command received (a node nobody commands keeps its initial commands); re-armed by every
-valid command. ``hold`` keeps the last commands in force (only reported); ``ramp_down``
+command received, valid or refused (a node nobody commands keeps its initial commands; a
+controller that sends only NaN is a controller that has failed, and its silence of *valid*
+commands counts from its first message); re-armed by every valid command. ``hold`` keeps
+the last commands in force (only reported); ``ramp_down``
 ramps the speed command to 0 at ``ramp_rate`` (from torque mode it switches to speed mode at
 the current top-drive speed first, so the drive decelerates under its speed loop).
 """
@@ -32,6 +34,11 @@ class Watchdog:
         """A valid command arrived at simulated ``time``."""
         self._last_command = time
         self.tripped = False
+
+    def arm(self, time: float) -> None:
+        """A command arrived at ``time``, maybe refused: start measuring the silence if not yet started."""
+        if self._last_command is None:
+            self._last_command = time
 
     def rebase(self, offset: float) -> None:
         """The simulator was reset: keep the silence measured on the node clock."""
