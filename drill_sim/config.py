@@ -127,7 +127,7 @@ class Mesh(_Model):
 class Mud(_Model):
     """Drilling fluid: buoyancy, added mass, damping and axial drag (paper eqs 17-25)."""
 
-    density: float = param(1200.0, "kg/m³", "ρ_f", "mud density", ge=0)
+    density: float = param(1200.0, "kg/m³", "ρ_f", "mud density (the heaviest drilling muds are ~2600)", ge=0, le=3000)
     flow_rate: float = param(0.02, "m³/s", "Q", "circulation rate (pipe bore down, annulus up)", ge=0)
     skin_friction_coefficient: float = param(
         0.005, "-", "C_f", "Fanning skin-friction coefficient of the annular flow on the pipe (axial drag)", ge=0

@@ -75,7 +75,7 @@ class RuntimeParameters:
             before = self._sim.config
             new = self._sim.retune(updates)  # validates everything first; no change on error
         except ConfigError as err:
-            return self._refuse(str(err))
+            return self._refuse(str(err).removeprefix("parameter update: "))
         except Exception as err:  # noqa: BLE001 - a bug here must refuse the update, not kill the rig
             return self._refuse(f"{', '.join(updates)}: {type(err).__name__}: {err}")
         if new is not before:
