@@ -137,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     pub.add_argument("value", type=_finite, help="the command value, SI (rad/s, N·m or N)")
     pub.add_argument("--ns", default="/", help="the node's namespace (default /)")
     pub.add_argument("--repeat", type=_positive_int, default=1, help="publish N times at 10 Hz (default 1)")
+    pub.add_argument("--wait", type=_positive_seconds, default=10.0, metavar="S",
+                     help="longest wait for a subscriber to match (default 10 s); none: exit 2")
     pub.set_defaults(handler=_cmd_pub)
     echo = sub.add_parser("echo", help="print a running sim_node's output topic (Float64 topics, drill/state)")
     echo.add_argument("topic", help="e.g. bit/rpm, bit/wob, drill/state")
@@ -496,7 +498,8 @@ def _cmd_pub(args: argparse.Namespace) -> int:
     from drill_sim.ros import tools
 
     _known_topic(args.topic)
-    tools.publish(args.topic, args.value, args.ns, args.repeat)
+    matched = tools.publish(args.topic, args.value, args.ns, args.repeat, wait=args.wait)
+    print(f"published {args.topic} = {args.value:g} {args.repeat} time(s) to {matched} subscriber(s)")
     return 0
 
 

@@ -55,6 +55,7 @@ import numpy as np
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError
 from drill_sim.io.resources import config_dir
+from drill_sim.io.topics import qualify
 from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, Schedule
 
 OUR_CONTROLLERS = ("stiff_pi", "soft_torque", "soft_speed", "ztorque")
@@ -184,7 +185,7 @@ def controller_command(controller: str | list[str], scenario: Scenario, rate: fl
     return shlex.split(controller) if isinstance(controller, str) else list(controller)
 
 
-def _scores(bag: Path, start: float) -> dict[str, float]:
+def _scores(bag: Path, start: float, namespace: str = "/") -> dict[str, float]:
     from drill_sim.analysis import metrics as m
     from drill_sim.analysis.rundata import from_bag
     from drill_sim.io.reader import read_bag
@@ -192,7 +193,8 @@ def _scores(bag: Path, start: float) -> dict[str, float]:
     run = from_bag(bag)
     keep = run.time >= start - 1e-9
     t, om = run.time[keep], run.bit_speed[keep]
-    state = read_bag(bag, ["drill/state"])["drill/state"]
+    name = qualify("drill/state", namespace).strip("/")
+    state = read_bag(bag, [name])[name]
     st = np.asarray(state.time)
     sel = st >= start - 1e-9
     power = np.asarray(state.fields["motor_torque"])[sel] * np.asarray(state.fields["top_drive_speed"])[sel]
@@ -209,7 +211,7 @@ def _scores(bag: Path, start: float) -> dict[str, float]:
 
 
 class _Harness:
-    def __init__(self, domain: int) -> None:
+    def __init__(self, domain: int, namespace: str = "/") -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -224,7 +226,8 @@ class _Harness:
         self.Float64, self.Step, self.SetParameters = Float64, Step, SetParameters
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("cil_harness", context=self.context)
+        # in the rig's namespace, so every relative name (topics, sim_node/step) resolves where the rig is
+        self.node = Node("cil_harness", context=self.context, namespace=namespace)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -242,8 +245,8 @@ class _Harness:
         self.out = {name: self.node.create_publisher(Float64, f"cil/{name}", reliable)
                     for name in ("top_drive/torque_cmd", "top_drive/speed_cmd", "hook_load_cmd")}
         self.setpoint_pub = self.node.create_publisher(Float64, "top_drive/speed_setpoint", latched)
-        self.step_client = self.node.create_client(Step, "/sim_node/step")
-        self.param_client = self.node.create_client(SetParameters, "/sim_node/set_parameters")
+        self.step_client = self.node.create_client(Step, "sim_node/step")
+        self.param_client = self.node.create_client(SetParameters, "sim_node/set_parameters")
 
     def command_publishers(self) -> int:
         return sum(sub.get_publisher_count() for sub in self.command_subs)
@@ -303,12 +306,13 @@ def _stamp(state: Any) -> float:
 def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario, *, duration: float | None = None,
         out: str | os.PathLike[str] | None = None, rate: float = 100.0, watchdog_timeout: float = 0.5,
         watchdog_action: str = "ramp_down", silence: float = 5.0, after_failure: float = 2.0,
-        domain: int | None = None) -> CilResult:
+        domain: int | None = None, namespace: str = "/") -> CilResult:
     """Run ``controller`` (a name of ours or a command line) on ``scenario``; returns the scores.
 
     ``after_failure``: simulated seconds the rig keeps running (``~/step``) after the controller
     crashed or went silent, so the watchdog acts; ``out``: bag directory (default: a temporary
-    directory kept after the run).
+    directory kept after the run); ``namespace``: where the rig, our controllers and the harness
+    live (an external controller command line must push itself there, ``-r __ns:=...``).
     """
     sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
     total = sc.duration if duration is None else float(duration)
@@ -324,7 +328,12 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
     sim_args += ["-p", f"set:={_ros_list(sc.overrides + ['top_drive.initial_speed_cmd=0'])}"]
     for name in ("top_drive/torque_cmd", "top_drive/speed_cmd", "hook_load_cmd"):
         sim_args += ["-r", f"{name}:=cil/{name}"]
+    pushed = namespace.strip("/") != ""
+    if pushed:
+        sim_args += ["-r", f"__ns:=/{namespace.strip('/')}"]
     ctl_cmd = controller_command(controller, sc, rate)
+    if pushed and isinstance(controller, str) and controller in OUR_CONTROLLERS:
+        ctl_cmd += ["-r", f"__ns:=/{namespace.strip('/')}"]
     name = controller if isinstance(controller, str) and controller in OUR_CONTROLLERS else " ".join(ctl_cmd)
     env_ctl = dict(env, DRILL_SIM_CONFIG=str(sc.config_path or ""), DRILL_SIM_SET="\n".join(sc.overrides),
                    DRILL_SIM_RATE=f"{rate:g}")
@@ -337,7 +346,7 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
     try:
         # order matters for determinism: the controller's command publisher must be matched to
         # the harness before the rig's first (latched) state reaches the controller
-        harness = _Harness(domain)
+        harness = _Harness(domain, namespace)
         sp = sc.setpoint(0.0)
         harness.setpoint_pub.publish(harness.Float64(data=sp))
         ctl = subprocess.Popen(ctl_cmd, stdout=ctl_log, stderr=subprocess.STDOUT, env=env_ctl)
@@ -406,7 +415,7 @@ def run(controller: str | list[str], scenario: str | os.PathLike[str] | Scenario
         _terminate(sim, 30.0)  # SIGTERM first: the node closes its bag
         sim_log.close()
         ctl_log.close()
-    scores = _scores(bag, sc.score_from if sc.score_from < t_now else 0.0)  # a short run: scored whole
+    scores = _scores(bag, sc.score_from if sc.score_from < t_now else 0.0, namespace)  # a short run: scored whole
     return CilResult(name, str(sc.path), bag, t_now, scores, failure, watchdog,
                      _tail(work / "controller.log"))
 

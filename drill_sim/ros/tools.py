@@ -2,6 +2,11 @@
 
 The PyPI ROS 2 wheels have no ``ros2`` command line, so a second terminal needs something to
 send a command with; with a ROS install, ``ros2 topic pub``/``echo`` do the same.
+
+``pub`` waits (up to ``wait`` seconds) until a subscriber has matched, as ``ros2 topic pub
+--once`` does, instead of sleeping a fixed time and publishing into the void, and waits for the
+subscribers to acknowledge each message (reliable QoS) before it goes. Nobody listening is a
+:class:`~drill_sim.errors.CommandError` (one line, exit 2), not a silent exit 0.
 """
 
 from __future__ import annotations
@@ -13,7 +18,8 @@ import time
 from drill_sim.errors import CommandError
 from drill_sim.io import topics as t
 
-DISCOVERY_S = 1.0  # time for the node and this process to discover each other before the first publish
+MATCH_WAIT_S = 10.0  # longest wait for a subscriber to match (discovery on a loaded machine)
+ACK_WAIT_S = 5.0  # longest wait for the subscribers to acknowledge a message
 
 
 def _qualified(name: str, namespace: str) -> str:
@@ -21,27 +27,41 @@ def _qualified(name: str, namespace: str) -> str:
     return t.qualify(name.lstrip("/"), namespace)
 
 
-def publish(topic: str, value: float, namespace: str = "/", repeat: int = 1, rate: float = 10.0) -> None:
-    """Publish a ``std_msgs/Float64`` command ``repeat`` times at ``rate`` Hz."""
+def publish(topic: str, value: float, namespace: str = "/", repeat: int = 1, rate: float = 10.0,
+            wait: float = MATCH_WAIT_S) -> int:
+    """Publish a ``std_msgs/Float64`` command ``repeat`` times at ``rate`` Hz; returns the subscriber count."""
     if t.topic(topic).direction is not t.Direction.INPUT:
         raise CommandError(f"{topic}: not a command topic; use one of {[x.name for x in t.INPUT_TOPICS]}")
     if not math.isfinite(value):
         raise CommandError(f"{topic}: {value} is not finite")
     import rclpy
+    from rclpy.duration import Duration
     from std_msgs.msg import Float64
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rclpy.init()
     try:
         node = rclpy.create_node("drill_sim_pub")
-        publisher = node.create_publisher(Float64, _qualified(topic, namespace), 10)
-        time.sleep(DISCOVERY_S)
+        name = _qualified(topic, namespace)
+        publisher = node.create_publisher(Float64, name, 10)
+        deadline = time.monotonic() + wait
+        while publisher.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                node.destroy_node()
+                raise CommandError(f"{name}: no subscriber matched within {wait:g} s; nothing sent (is sim_node "
+                                   f"running, in namespace {namespace}, on this ROS_DOMAIN_ID?)")
+            time.sleep(0.05)
+        time.sleep(0.2)  # the match is seen here first: give the subscriber's side a moment to match too
         for k in range(repeat):
             publisher.publish(Float64(data=float(value)))
             if k + 1 < repeat:
                 time.sleep(1.0 / rate)
-        time.sleep(0.2)  # let the last message leave before the participant goes
+        if not publisher.wait_for_all_acked(Duration(seconds=ACK_WAIT_S)):
+            node.destroy_node()
+            raise CommandError(f"{name}: sent, but not acknowledged by its subscriber within {ACK_WAIT_S:g} s")
+        matched = publisher.get_subscription_count()
         node.destroy_node()
+        return matched
     finally:
         rclpy.try_shutdown()
 

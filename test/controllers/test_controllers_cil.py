@@ -91,3 +91,13 @@ def test_an_external_controller_given_as_a_command_line_works(cil_run) -> None:
     state = read_bag(r.bag, ["drill/state"])["drill/state"]
     assert state["top_drive_speed_cmd"][-1] == 4.0
     assert math.isfinite(r.stick_slip_severity)
+
+
+def test_a_namespaced_rig_runs_and_scores(tmp_path) -> None:
+    r = run("stiff_pi", STICK_SLIP, duration=2.0, out=tmp_path / "ns", namespace="/rig7")
+    assert r.failure is None, r.log
+    assert math.isfinite(r.scores["stick_slip_severity"]) and r.duration >= 2.0 - 1e-9
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([r.bag]) as reader:
+        assert {c.topic for c in reader.connections} >= {"/rig7/drill/state", "/rig7/top_drive/torque_cmd"}

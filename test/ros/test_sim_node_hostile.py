@@ -274,3 +274,17 @@ def test_replay_of_a_recording_reaches_a_transient_local_controller(start_node, 
         assert replay.wait(30) == 0
     finally:
         listener.close()
+
+
+def test_pub_waits_for_the_node_and_fails_loudly_without_one(start_node, controller_for, domain) -> None:
+    lonely = subprocess.run([sys.executable, "-m", "drill_sim", "pub", "top_drive/speed_cmd", "5", "--wait", "1"],
+                            capture_output=True, text=True, timeout=60, env=ros_env(domain))
+    assert lonely.returncode == 2 and len(lonely.stderr.splitlines()) == 1, lonely.stderr
+    assert "no subscriber matched within 1 s; nothing sent" in lonely.stderr
+    node, ctl = _connect(start_node, controller_for)
+    sent = subprocess.run([sys.executable, "-m", "drill_sim", "pub", "top_drive/speed_cmd", "5"],
+                          capture_output=True, text=True, timeout=60, env=ros_env(domain))
+    assert sent.returncode == 0, sent.stderr
+    assert "to 1 subscriber(s)" in sent.stdout
+    reply = ctl.call(drill_srvs.Step, "/sim_node/step", drill_srvs.Step.Request(periods=1))
+    assert reply.state.top_drive_speed_cmd == 5.0
