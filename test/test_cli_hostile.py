@@ -103,3 +103,26 @@ def test_full_disk_ends_a_run_with_one_line_and_a_readable_bag(tmp_path: Path) -
     _one_line(proc.returncode, proc.stderr, "recording stopped", "File too large", "the bag is readable up to t =")
     with AnyReader([tmp_path / "full"]) as reader:
         assert 0 < reader.message_count == sum(1 for _ in reader.messages())
+
+
+def test_sigterm_stops_a_run_with_a_long_output_period_within_a_second(tmp_path: Path) -> None:
+    """One output period here is 50 000 steps (minutes of wall time): the loop still sees the signal."""
+    import time
+
+    out = tmp_path / "slow.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "drill_sim", "run", "--duration", "600", "--no-progress", *SHORT,
+                             "--set", "output.rate=0.01", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (tmp_path / "slow" / "slow.mcap").exists():  # the run has started recording
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.1)
+    time.sleep(3.0)  # well inside the first output period
+    proc.send_signal(signal.SIGTERM)
+    sent = time.monotonic()
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert time.monotonic() - sent < 3.0, "the run took too long to stop"
+    assert "(interrupted)" in stdout
+    with AnyReader([tmp_path / "slow"]) as reader:
+        assert reader.message_count > 0

@@ -130,6 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
     bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",
                        help="simulated seconds of the fast-mode and headless comparison (default 20)")
+    bench.add_argument("--soak", type=_number("number of minutes"), metavar="MINUTES",
+                       help="instead: a fast sim_node under random valid command streams for MINUTES; RSS, errors, "
+                            "lost commands and the bag read back are reported")
+    bench.add_argument("--seed", type=_non_negative_int, help="--soak: random seed (default: a fresh one, printed)")
     bench.set_defaults(handler=_cmd_bench)
 
     pub = sub.add_parser("pub", help="send a command to a running sim_node (no ROS install needed)")
@@ -527,6 +531,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if args.config is not None:
         _load_config(argparse.Namespace(config=args.config, overrides=[]))  # a bad file fails in one line
+    if args.soak is not None:
+        from drill_sim.ros import soak
+
+        result = soak.soak(args.soak, args.config, args.seed)
+        print(soak.report(result))
+        if args.json:
+            Path(args.json).write_text(soak.as_json(result))
+        return 0 if result.exit_code == 0 else 1
     figures = bench.run(args.config, args.seconds, tuple(args.elements),
                         args.realtime_seconds if args.node else None, args.fast_seconds)
     print(bench.report(figures))
