@@ -74,7 +74,7 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        "test": ["pytest", "colcon-common-extensions", "pyarrow"],  # colcon: test_colcon_build; pyarrow: parquet export
+        "test": ["pytest", "hypothesis", "colcon-common-extensions", "pyarrow"],  # hypothesis: property tests; colcon: test_colcon_build; pyarrow: parquet export
         "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
     },
     zip_safe=False,
