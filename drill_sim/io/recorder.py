@@ -64,18 +64,17 @@ class _File:
 
     def __init__(self, path: Path) -> None:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        self.position = 0
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)
         while view:
-            written = os.write(self.fd, view)
-            self.position += written
-            view = view[written:]
+            view = view[os.write(self.fd, view):]
         return len(data)
 
     def tell(self) -> int:
-        return self.position
+        # from the OS, not a counter: a signal handler raising between a write and its bookkeeping
+        # (SystemExit on SIGTERM) must not leave the offsets in the MCAP index wrong
+        return os.lseek(self.fd, 0, os.SEEK_CUR)
 
     def flush(self) -> None:
         pass  # nothing is buffered
@@ -186,7 +185,12 @@ class BagRecorder:
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
         self.failure, self.dropped = None, 0
         writer = Writer(self._stream, compression=self._compression)
-        writer.start(profile="ros2", library=_library())
+        try:
+            writer.start(profile="ros2", library=_library())  # the first bytes: a full disk shows here
+        except OSError as err:
+            self._stream.close()
+            self._stream = None
+            raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
         store = typestore()
         schema_ids: dict[str, int] = {}
         for topic in t.ALL_TOPICS:
@@ -211,6 +215,7 @@ class BagRecorder:
         except OSError as err:
             self._writer = None
             self._stream.close()
+            self._stream = None
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
         self._mark_flushed()
         return self

@@ -121,6 +121,8 @@ def test_kill_9_at_random_moments_then_recover(tmp_path: Path) -> None:
             assert mcap.stat().st_size < 200, seed
             continue
         assert result.metadata == directory / "metadata.yaml", seed
+        if result.messages == 0:
+            continue  # killed before the first flush of a message: a valid, empty bag
         state = read_bag(directory)["drill/state"]
         assert list(state["wob"]) == [make_outputs(i).wob for i in range(len(state))], seed
 
