@@ -198,8 +198,6 @@ class TopDrive(_Model):
             raise ValueError(
                 f"initial_hook_load {self.initial_hook_load:g} N exceeds max_hook_load {self.max_hook_load:g} N"
             )
-        if self.initial_speed_cmd > self.max_speed:
-            raise ValueError(f"initial_speed_cmd {self.initial_speed_cmd:g} rad/s exceeds max_speed {self.max_speed:g} rad/s")
         return self
 
 
@@ -413,7 +411,7 @@ def from_mapping(data: dict[str, Any] | None, source: str = "config") -> Config:
     try:
         return Config.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(f"{source}: {_one_line(err)}") from None
+        raise ConfigError(" ".join(f"{source}: {_one_line(err)}".split())) from None  # a key may hold a newline
 
 
 class _Loader(yaml.SafeLoader):
