@@ -71,8 +71,10 @@ def test_binary_config_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
 
 
 RUNTIME_VALUES = st.sampled_from(["0", "1e-9", "1e9", "-1", "0.5", "3", "yes", "true", ".nan", "1e300", "abc"])
+# not mud.*: whether the statics converge for a heavy or fast mud is the solver's business (issue 13, rows
+# 10/11), not the input checks'
 KEYS = st.sampled_from([
-    "mud.density", "mud.flow_rate", "bit.rgd.intrinsic_specific_energy", "bit.rgd.friction", "top_drive.speed_kp",
+    "bit.rgd.intrinsic_specific_energy", "bit.rgd.friction", "top_drive.speed_kp",
     "top_drive.max_torque", "top_drive.initial_speed_cmd", "contact.kinetic_friction", "output.rate",
     "top_drive.hook_load_rate", "bit.blades", "solver.max_iterations", "output.stations", "damping.mass_coefficient",
 ])

@@ -343,7 +343,12 @@ class SimNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         before = self.now_s()
-        self.sim.reset()
+        try:
+            self.sim.reset()  # a mud change re-solves the statics, which may fail: the rig then runs on
+        except Exception as err:  # noqa: BLE001 - a service callback must answer, not kill the node
+            response.success, response.message = False, f"reset refused, the rig runs on: {type(err).__name__}: {err}"
+            self.get_logger().warning(response.message)
+            return response
         self._offset = before + self.publish_period
         self.watchdog.rebase(0.0)
         self.failing = False

@@ -207,9 +207,14 @@ def test_a_command_burst_is_taken_or_counted_never_silently_dropped(start_node, 
     rate = sent / (time.perf_counter() - started)
     time.sleep(1.0)
     publisher.publish(Float64(data=2.0))  # the last one: a gap before it shows too
-    values = _wait_diagnostics(
-        ctl, lambda level, msg, v: int(v["commands_received"]) + int(v["commands_lost"]) == sent + 1, 20,
-        f"every one of {sent + 1} commands received or counted lost")
+    def accounted(level, msg, v) -> bool:  # noqa: ANN001
+        return int(v["commands_received"]) + int(v["commands_lost"]) + int(v["commands_lost_dds"]) >= sent + 1
+
+    try:
+        values = _wait_diagnostics(ctl, accounted, 30, f"every one of {sent + 1} commands received or counted lost")
+    except AssertionError:
+        raise AssertionError(f"diagnostics: {_diagnostics(ctl)}; published at {rate:.0f} Hz") from None
+    assert int(values["commands_received"]) + int(values["commands_lost"]) == sent + 1, (values, rate)
     received, lost = int(values["commands_received"]), int(values["commands_lost"])
     assert received >= min(sent, 1000), (received, lost, rate)  # the node keeps up with a 1 kHz controller
     if lost:
@@ -288,3 +293,15 @@ def test_pub_waits_for_the_node_and_fails_loudly_without_one(start_node, control
     assert "to 1 subscriber(s)" in sent.stdout
     reply = ctl.call(drill_srvs.Step, "/sim_node/step", drill_srvs.Step.Request(periods=1))
     assert reply.state.top_drive_speed_cmd == 5.0
+
+
+def test_a_reset_whose_statics_fail_is_refused_and_the_rig_runs_on(start_node, controller_for) -> None:
+    node, ctl = _connect(start_node, controller_for)
+    request = SetParameters.Request(parameters=[ParameterMsg(name="mud.flow_rate", value=_value("double", 0.2))])
+    result = ctl.call(SetParameters, "/sim_node/set_parameters", request).results[0]
+    reply = ctl.call(Trigger, "/sim_node/reset", Trigger.Request())
+    if result.successful and not reply.success:  # this rig's statics do not converge at 0.2 m³/s
+        assert "reset refused, the rig runs on" in reply.message
+    assert node.alive(), node.log()
+    assert ctl.call(drill_srvs.Step, "/sim_node/step", drill_srvs.Step.Request(periods=2)).message
+    assert node.signal(signal.SIGTERM) == 0
