@@ -46,8 +46,11 @@ class CilResult:
         raise AttributeError(name)
 
 
-def score_recording(bag: Path, start: float) -> dict[str, float]:
-    """The :data:`SCORE_KEYS` of the recording at ``bag`` over ``[start, end]``, in the units of :data:`SCORE_UNITS`."""
+def score_recording(bag: Path, start: float, namespace: str = "/") -> dict[str, float]:
+    """The :data:`SCORE_KEYS` of the recording at ``bag`` over ``[start, end]``, in the units of :data:`SCORE_UNITS`.
+
+    ``namespace``: the rig's, whose ``drill/state`` the bag holds under ``<namespace>/drill/state``.
+    """
     from drill_sim.analysis import metrics
     from drill_sim.analysis.rundata import from_bag
     from drill_sim.io.reader import read_bag
@@ -55,7 +58,10 @@ def score_recording(bag: Path, start: float) -> dict[str, float]:
     run = from_bag(bag)
     keep = run.time >= start - 1e-9
     t, speed = run.time[keep], run.bit_speed[keep]
-    state = read_bag(bag, ["drill/state"])["drill/state"]
+    from drill_sim.io.topics import qualify
+
+    name = qualify("drill/state", namespace).strip("/")
+    state = read_bag(bag, [name])[name]
     sel = state.time >= start - 1e-9
     ts = state.time[sel]
     power = state["motor_torque"][sel] * state["top_drive_speed"][sel]

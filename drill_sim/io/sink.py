@@ -15,6 +15,7 @@ from drill_sim.outputs import Outputs
 from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE
 
 from . import topics as t
+from .errors import BagError
 from .recorder import BagRecorder
 
 #: The command topic each schedule channel is recorded on.
@@ -45,6 +46,8 @@ class BagSink:
 
     def write(self, outputs: Outputs) -> None:
         self.recorder.write_outputs(outputs)
+        if self.recorder.failure is not None:  # a headless run exists to be recorded: stop it (the bag is kept)
+            raise BagError(f"at t = {outputs.time:.3f} s: {self.recorder.failure}")
 
     def close(self) -> None:
         self.recorder.close()

@@ -6,6 +6,9 @@ subscriber still gets it) and yields the raw CDR messages in log-time order. :cl
 releases them at ``start + (log_time − first log time) / rate`` of the wall clock and tracks
 how late each one was. :mod:`drill_sim.ros.player` puts the two on ROS 2 publishers
 (``drill-sim replay``). Every failure to read is a one-line :class:`~drill_sim.io.errors.BagError`.
+A drill_sim topic is listed with at least the QoS the node offers on it (:mod:`drill_sim.io.topics`):
+a bag recorded before ``drill/state`` was recorded as transient-local still replays to our
+controllers, whose transient-local subscription a volatile publisher could not match.
 """
 
 from __future__ import annotations
@@ -62,8 +65,10 @@ def _recorded_topic(conn: Any) -> RecordedTopic:
         reliable = getattr(q.reliability, "name", "RELIABLE") != "BEST_EFFORT"
         latched = getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
         depth = max(int(getattr(q, "depth", 10) or 10), 10) if latched else 100
-    if conn.topic.strip("/").endswith(t.CONFIG.name):
-        latched = True
+    name = conn.topic.strip("/")
+    for topic in t.ALL_TOPICS:
+        if topic.latched and not latched and (name == topic.name or name.endswith("/" + topic.name)):
+            latched, depth = True, max(depth, topic.depth)
     return RecordedTopic(conn.topic, conn.msgtype, int(getattr(conn, "msgcount", 0) or 0), reliable, latched, depth)
 
 

@@ -16,12 +16,19 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 from drill_sim_msgs.msg import DrillState, LateralState, LateralStation
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
 
 from drill_sim.io import topics as t
 from drill_sim.io.messages import drill_state_fields, lateral_station_fields, seconds_to_ns
 from drill_sim.outputs import Outputs
+
+
+def qos(topic: t.Topic) -> QoSProfile:
+    """The QoS the node offers on ``topic`` (and the bag records): reliable, keep-last ``depth``."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topic.depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if topic.latched else DurabilityPolicy.VOLATILE)
 
 
 def stamp(time_s: float) -> Time:

@@ -9,7 +9,8 @@ as numpy arrays (:class:`Samples`), so a caller computes its metrics (``drill_si
 without reading anything back. This module writes no file and computes no metric itself.
 
 Stopping: SIGINT/SIGTERM only set a flag (:mod:`drill_sim.shutdown`); the loop checks it after
-every step, closes the sink and returns the partial :class:`RunResult` with
+every simulator call, and :meth:`Simulator.advance` between its numba batches of ~50 ms, so a
+signal is answered well within a second whatever the time step or mesh. It then closes the sink and returns the partial :class:`RunResult` with
 ``interrupted=True``. A second signal raises ``KeyboardInterrupt`` at once. Any exception,
 :class:`~drill_sim.errors.SolverError` included, also closes the sink (so what was recorded
 stays a valid bag) and is re-raised.
@@ -154,7 +155,7 @@ def run_headless(
     if not math.isfinite(duration) or duration < 0:
         raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
     schedule = schedule if schedule is not None else Schedule()
-    schedule.check_against(sim.config)
+    schedule.check_against(sim.config, sim.hook_limits.check)
     every = decimation(sim)
     n_steps = int(round(duration / sim.dt))
     first_step = sim.state.steps
@@ -210,8 +211,8 @@ def run_headless(
                     block = 1
                 if block == 1:
                     sim.step()
-                else:
-                    sim.advance(block * sim.dt)
+                elif not sim.advance(block * sim.dt, stop=lambda: stop.requested):
+                    break  # asked to stop inside a long block (tiny step, fine mesh): at a whole step
                 k += block
                 if k % every == 0:
                     sample()

@@ -26,6 +26,7 @@ import numpy as np
 from drill_sim.config import BitLaw, Config, DriveMode, Integrator, changed_keys, with_overrides
 from drill_sim.errors import CommandError, ConfigError, SolverError
 from drill_sim.linalg import banded
+from drill_sim.stepping.limits import hook_load_limits
 from drill_sim.outputs import BitRegime, LateralStations, Outputs
 from drill_sim.physics import bundles as pb
 from drill_sim.physics import _kernels as physics_kernels
@@ -144,6 +145,7 @@ class Simulator:
         self.beta = (1.0 - self.alpha) ** 2 / 4.0
         self.gamma = 0.5 - self.alpha
         self._setup_model(config)
+        self.hook_limits.check(config.top_drive.initial_hook_load, "top_drive.initial_hook_load", ConfigError)
         self.equilibrium = self._equilibrium()
         self._initial = self._initial_state(self.equilibrium)
         self.force_scale = max(float(np.abs(self.model.constant_force).max()), self.equilibrium.wob,
@@ -156,6 +158,7 @@ class Simulator:
     def _setup_model(self, config: Config) -> None:
         """Everything derived from the config's model part: mesh, matrices, kernel bundles."""
         m = self.model = build_model(config)
+        self.hook_limits = hook_load_limits(config, m)  # buoyancy changes with the mud
         self.params = pb.parameters(config, m)
         self.string = pb.string_arrays(m)
         self.matrices = kern.LinearMatrices(banded.to_blocks(m.mass), banded.to_blocks(m.stiffness),
@@ -288,7 +291,7 @@ class Simulator:
 
         Switches the autodriller off (the hook load is commanded).
         """
-        self.state.commands[pb.C_HOOK_TARGET] = _checked("hook_load_cmd", hook_load, 0.0, math.inf)
+        self.state.commands[pb.C_HOOK_TARGET] = self.hook_limits.check(hook_load)
         self.state.commands[pb.C_WOB_TARGET] = math.nan
 
     def set_wob_command(self, wob: float) -> None:
