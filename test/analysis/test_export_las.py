@@ -15,7 +15,7 @@ import lasio
 import numpy as np
 import pytest
 import yaml
-from test_analysis_errors import _error, write_bag
+from test_rundata import _error, write_bag
 
 from drill_sim import config
 from drill_sim.cli.main import main
