@@ -50,9 +50,9 @@ def test_absurd_arguments_are_one_line(capsys: pytest.CaptureFixture[str], args:
 
 
 @pytest.mark.parametrize(("text", "needle"), [
-    ("duration: abc\n", "duration: 'abc' is not a number of seconds"),
+    ("duration: abc\n", "duration: 'abc' is not a number"),
     ("commands: [\n", "not valid YAML"),
-    ("duration: .inf\n", "must be a positive number of seconds"),
+    ("duration: .inf\n", "duration: inf must be a finite number > 0"),
     ("formation: 5\n", "formation: expected a list"),
     ("set: notalist\n", "set: expected a list of key=value strings"),
 ])

@@ -57,7 +57,7 @@ def test_overrides_are_yaml_typed_and_survive_a_dump_round_trip() -> None:
 
 
 #: The units a parameter may be given in: SI (and "-" for a dimensionless number).
-SI_UNITS = {"-", "1/s", "Hz", "N", "N/m", "N/m²", "N/s", "N·m", "N·m/rad", "N·m·s/rad", "N·s/m²", "Pa", "kg",
+SI_UNITS = {"-", "1/s", "Hz", "N", "N/m", "N/m²", "N/s", "N·m", "N·m/rad", "N·m·s/rad", "N·s/m²", "Pa", "Pa·s", "Pa·sⁿ", "kg",
             "kg/m³", "kg·m²", "m", "m/(N·rev)", "m/s²", "m³/s", "rad/s", "s"}
 
 
@@ -84,7 +84,7 @@ def test_every_parameter_is_documented_with_an_si_unit_a_symbol_and_a_meaning() 
     for key, (symbol, unit, meaning) in rows.items():
         assert unit in SI_UNITS, f"{key}: unit {unit!r} is not SI"
         assert len(meaning.split()) >= 2, f"{key}: meaning {meaning!r} explains nothing"
-        if kinds[key] is float:  # a physical quantity: a symbol to find it in the model's formulas
+        if kinds[key] in (float, float | None):  # a physical quantity (None: unset): a symbol to find it in the formulas
             assert symbol not in ("", "-"), f"{key}: a quantity needs a symbol"
         else:  # a label, a choice or a count
             assert unit == "-", f"{key}: {kinds[key]} with unit {unit!r}"

@@ -131,7 +131,7 @@ class Commands(NamedTuple):
     torque: float  # motor torque command [N·m] (used in torque mode)
     hook_load_cmd: float  # hook load setpoint [N] (the autodriller's, while it is on)
     hook_load: float  # hook load applied, after the rate limit [N]
-    wob_cmd: float  # autodriller WOB set-point [N]; NaN while the hook load is commanded
+    wob_cmd: float | None  # autodriller WOB set-point [N]; None while the hook load is commanded
 
 
 class Simulator:
@@ -311,7 +311,7 @@ class Simulator:
         c = self.state.commands
         mode = DriveMode.TORQUE if c[pb.C_MODE] == pb.MODE_TORQUE else DriveMode.SPEED
         return Commands(mode, float(c[pb.C_SPEED]), float(c[pb.C_TORQUE]), float(c[pb.C_HOOK_TARGET]),
-                        float(c[pb.C_HOOK]), float(c[pb.C_WOB_TARGET]))
+                        float(c[pb.C_HOOK]), None if math.isnan(c[pb.C_WOB_TARGET]) else float(c[pb.C_WOB_TARGET]))
 
     def impose(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
         """Replace displacements and/or velocities (node-major DOF vectors) and restart from them.

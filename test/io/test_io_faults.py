@@ -16,8 +16,8 @@ import pytest
 from io_samples import make_outputs
 from rosbags.highlevel import AnyReader
 
-from drill_sim.io import BagError, BagRecorder, read_bag, recover
-from drill_sim.io.recover import TAIL, last_intact_offset
+from drill_sim.io import BagError, BagRecorder, read_bag
+from drill_sim.io.recover import TAIL, last_intact_offset, recover
 
 HERE = Path(__file__).resolve().parent
 

@@ -65,7 +65,7 @@ def test_topics_carry_the_recorded_qos(recorded) -> None:
         found = {t.name: t for t in recording.topics()}
         assert found["/drill_sim/config"].latched and found["/drill_sim/config"].count == 1
         state = found["/drill/state"]
-        assert state.reliable and not state.latched and state.count == len(result.samples)
+        assert state.reliable and state.latched and state.count == len(result.samples)  # transient-local, as offered
         only = recording.topics(["drill/state", "/bit/rpm"])
         assert {t.name for t in only} == {"/drill/state", "/bit/rpm"}
         times = [time for _, time, _ in recording.messages(only)]

@@ -33,6 +33,8 @@ import drill_sim_msgs.srv as drill_srvs
 
 from rosharness import SHORT, SIM_NODE, Controller, NodeProcess, ros_env  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 LOCKSTEP = {"mode": "lockstep"}
 STATE = "drill/state"
 

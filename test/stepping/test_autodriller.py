@@ -42,7 +42,7 @@ def test_a_hook_load_command_switches_the_autodriller_off() -> None:
     sim = Simulator(config.load("config/default.yaml", ["top_drive.initial_wob=120000"]))
     assert sim.commands().wob_cmd == 120e3
     sim.set_hook_load_command(900e3)
-    assert math.isnan(sim.commands().wob_cmd) and sim.commands().hook_load_cmd == 900e3
+    assert sim.commands().wob_cmd is None and sim.commands().hook_load_cmd == 900e3
 
 
 @pytest.mark.parametrize("value", [math.nan, -1.0, math.inf, "heavy"])

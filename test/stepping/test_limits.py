@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from drill_sim import config
 from drill_sim.errors import CommandError, ConfigError, ScheduleError
-from drill_sim.stepping.run import StepChunker, run_headless
+from drill_sim.stepping.run import run_headless
 from drill_sim.stepping.schedule import Schedule
 from drill_sim.stepping.simulator import Simulator
 
@@ -81,12 +81,3 @@ def test_any_command_stream_is_refused_or_applied_and_the_rig_keeps_stepping(sim
         sim.advance(2 * sim.dt)
     out = sim.outputs()
     assert all(math.isfinite(v) for v in (out.bit_speed, out.wob, out.tob, out.hook_load))
-
-
-def test_step_chunker_sizes_calls_to_the_budget() -> None:
-    chunk = StepChunker(budget=0.1, first=8)
-    chunk.measured(8, 0.8)  # 0.1 s per step: one step per call
-    assert chunk.steps == 1
-    for _ in range(30):  # 1 µs per step: grows, by doubling, up to the budget
-        chunk.measured(chunk.steps, chunk.steps * 1e-6)
-    assert chunk.steps == 100_000

@@ -67,7 +67,7 @@ def test_the_sink_gets_the_config_each_command_change_and_every_sample(config: C
 
 def test_the_sink_is_closed_when_the_run_fails(config: Config, monkeypatch: pytest.MonkeyPatch) -> None:
     sim, sink = Simulator(config), ListSink()
-    monkeypatch.setattr(sim, "advance", lambda duration: (_ for _ in ()).throw(SolverError(sim.time, 30, 0.5)))
+    monkeypatch.setattr(sim, "advance", lambda duration, stop=None: (_ for _ in ()).throw(SolverError(sim.time, 30, 0.5)))
     with pytest.raises(SolverError, match=r"t = 0\.000000 s after 30 iterations"):
         run_headless(sim, 1.0, sink=sink, progress=False)
     assert sink.calls[-1] == ("close", None) and len(sink.of("write")) == 1  # the sample at t = 0
@@ -150,10 +150,10 @@ def test_solver_error_closes_the_recording(config: Config, tmp_path: Path, monke
     sim = Simulator(config)
     advance = sim.advance
 
-    def failing_advance(duration: float) -> None:
+    def failing_advance(duration: float, stop: object = None) -> bool:
         if sim.time >= 0.25 - 1e-9:
             raise SolverError(sim.time + sim.dt, 30, 0.5)
-        advance(duration)
+        return advance(duration)
 
     monkeypatch.setattr(sim, "advance", failing_advance)
     with pytest.raises(SolverError, match="t = 0.252000 s"):
