@@ -34,11 +34,16 @@ def test_a_healthy_node_is_ok_and_reports_every_figure() -> None:
 
 
 def test_each_trouble_warns_and_all_of_it_is_named() -> None:
-    troubled = replace(HEALTHY, late_steps=50, lag_s=0.4, commands_refused=3, watchdog="TRIPPED (ramp_down)")
+    troubled = replace(HEALTHY, late_steps=50, recent_late_steps=50, lag_s=0.4, commands_refused=3, recent_refused=3,
+                       watchdog="TRIPPED (ramp_down)")
     s = status("sim_node", troubled, lag_warn_s=0.25)
     assert s.level == DiagnosticStatus.WARN
-    assert s.message == "50 late steps; 0.40 s behind real time; 3 commands refused; watchdog TRIPPED (ramp_down)"
+    assert s.message == ("50 late steps in the last 10 s; 0.40 s behind real time; 3 commands refused in the last "
+                         "10 s; watchdog TRIPPED (ramp_down)")
     assert _values(s)["late_steps_per_10000"] == "25.00"
+    long_ago = status("sim_node", replace(troubled, recent_late_steps=0, recent_refused=0, lag_s=0.0,
+                                          watchdog="off"), lag_warn_s=0.25)
+    assert long_ago.level == DiagnosticStatus.OK  # totals stay in the values; only recent trouble warns
     behind_but_not_late = status("sim_node", replace(HEALTHY, lag_s=0.2), lag_warn_s=0.25)
     assert behind_but_not_late.level == DiagnosticStatus.OK  # within the warning lag
 

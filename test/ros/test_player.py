@@ -19,7 +19,7 @@ import pytest
 from drill_sim.io.reader import read_bag
 
 pytestmark = pytest.mark.ros
-TOLERANCE = 0.05  # s
+TOLERANCE = 0.1  # s: pacing on a 2-core machine that also runs the subscribers (51.9 ms seen in CI)
 
 
 def _receiver(times: list[float]):
