@@ -66,8 +66,11 @@ setup(
         "mcap",
         "rosbags",
         "tqdm",
-        "matplotlib",  # drill-sim analyze --plot/--report (Agg backend, no display)
+        "matplotlib",  # drill-sim analyze --plot/--report, sweep --plot (Agg backend, no display)
         "lasio",  # drill-sim bag export --las (pure Python)
+        "dask[distributed]",  # drill-sim sweep: LocalCluster or any running Dask scheduler
+        "bokeh>=3.1",  # the Dask dashboard a sweep links to
+        "pyarrow",  # the sweep's results.parquet (and drill-sim bag export --parquet)
         "ros-rclpy[fastrtps]",
         "ros-std-msgs",
         "ros-std-srvs",  # std_srvs/srv/Trigger (~/reset)
@@ -77,9 +80,9 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        # hypothesis: hostile inputs; colcon: test_colcon_build; pyarrow: parquet export; ruff, mypy: scripts/test.sh
-        "test": ["pytest", "hypothesis", "colcon-common-extensions", "pyarrow", "ruff", "mypy", "types-PyYAML"],
-        "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
+        # hypothesis: hostile inputs; colcon: test_colcon_build; ruff, mypy: scripts/test.sh
+        "test": ["pytest", "hypothesis", "colcon-common-extensions", "ruff", "mypy", "types-PyYAML"],
+        "export": [],  # kept for old install lines: pyarrow (bag export --parquet) is now a dependency
     },
     zip_safe=False,
     maintainer="drill_sim developers",

@@ -26,8 +26,9 @@ import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
+
+from drill_sim import machine
 
 import numpy as np
 import scipy.linalg
@@ -107,7 +108,7 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
     base = config_module.load(config_path)
     startup_seconds(False, config_path)  # make sure the cache is warm before timing it
     figures: dict[str, Any] = {
-        "machine": _machine(),
+        "machine": machine.describe(),
         "config": config_path or "built-in defaults",
         "time_step_s": base.solver.time_step,
         "default": asdict(measure_mesh(base, None, seconds)),
@@ -122,18 +123,6 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
 
         figures["node"] = node_bench.run(node_realtime_s, node_fast_s, config_path)
     return figures
-
-
-def _machine() -> str:
-    cpu = "unknown cpu"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {sys.version.split()[0]}"
 
 
 def report(figures: dict) -> str:

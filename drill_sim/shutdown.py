@@ -53,3 +53,25 @@ def stop_on_signals() -> Iterator[StopRequest]:
     finally:
         for number, handler in previous.items():
             signal.signal(number, handler)
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` as Ctrl-C does, while the block runs.
+
+    For a loop that only waits (the sweep client waiting on Dask futures): there is no
+    half-written record to protect, so the stop can land anywhere and the ``KeyboardInterrupt``
+    handler that already serves Ctrl-C does the cleanup. Main thread only, as :func:`stop_on_signals`.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -22,12 +22,12 @@ PACKAGE = Path(drill_sim.__file__).resolve().parent
 
 #: Layer of each top-level part of drill_sim; a module may import its own layer and the ones below.
 LAYERS: dict[str, int] = {
-    "_lazy": 0, "config": 0, "errors": 0, "linalg": 0, "outputs": 0, "shutdown": 0, "tables": 0, "units": 0,
+    "_lazy": 0, "config": 0, "errors": 0, "linalg": 0, "machine": 0, "outputs": 0, "shutdown": 0, "tables": 0, "units": 0,
     "physics": 1,
     "stepping": 2,
     "controllers": 3, "io": 3,
     "analysis": 4,  # reads bags through io
-    "cil": 5, "playback": 5,
+    "cil": 5, "playback": 5, "sweep": 5,  # sweeps run many simulator cases and score them
     "bench": 6, "cli": 6, "ros": 6, "testing": 6, "__main__": 6, "__init__": 6,
 }
 #: Distributions that are ROS 2 itself (rclpy and the message packages it generates code for).

@@ -1,4 +1,4 @@
-"""The ``drill-sim`` command: run, modes, params, analyze, replay, resim, bag recover/export.
+"""The ``drill-sim`` command: run, sweep, modes, params, analyze, replay, resim, bag recover/export.
 
 User errors (a bad config, ``--set``, schedule, recording path) are one line on stderr,
 ``drill-sim: error: <message>``, and exit code 2, never a traceback: the message already names
@@ -112,6 +112,20 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     run.set_defaults(handler=_cmd_run)
 
+    sweep = sub.add_parser("sweep", help="many runs on Dask (a local cluster or --scheduler) into one table; resumable")
+    sweep.add_argument("spec", metavar="SPEC.yaml", help="sweep spec (config/sweeps/)")
+    sweep.add_argument("--out", metavar="DIR", help="results directory (default sweeps/<spec stem>); re-running resumes it")
+    engine = sweep.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=_positive_int, metavar="N",
+                        help="local cluster of N worker processes (default: one per core)")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (dask scheduler, dask-jobqueue, Kubernetes)")
+    sweep.add_argument("--csv", action="store_true", help="also write results.csv beside results.parquet")
+    sweep.add_argument("--plot", action="store_true", help="draw the spec's figures (maps, box plots) into OUT/figures")
+    sweep.add_argument("--dry-run", action="store_true", help="check the spec and count the cases; run nothing")
+    sweep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar or lines")
+    sweep.set_defaults(handler=_cmd_sweep)
+
     modes = sub.add_parser("modes", help="natural frequencies and critical rotary speeds")
     _config_arguments(modes)
     modes.add_argument("--count", type=_positive_int, default=10, metavar="N", help="lowest N modes of each kind: axial, torsional, lateral (default 10)")
@@ -129,6 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=_positive_int, nargs="*", default=[100, 300, 1000, 3000], metavar="N",
                        help="element counts of the scaling study (default 100 300 1000 3000)")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON (for tracking)")
+    bench.add_argument("--sweep", action="store_true",
+                       help="only the sweep engine: cases per minute on 1 and 2 workers, scheduling overhead per case")
+    bench.add_argument("--sweep-cases", type=_positive_int, default=3, metavar="N",
+                       help="cases per worker in the scaling runs (default 3)")
     bench.add_argument("--node", action="store_true", help="also the ROS 2 node: realtime late steps, fast-mode overhead")
     bench.add_argument("--realtime-seconds", type=_positive_seconds, default=60.0, metavar="S",
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
@@ -493,6 +511,39 @@ def _cmd_cil(args: argparse.Namespace) -> int:
     return 1 if results[-1].failure else 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from drill_sim.sweep import spec as sweep_spec
+
+    sweep = sweep_spec.load(args.spec)  # every spec error before Dask starts
+    out = Path(args.out) if args.out else Path("sweeps") / Path(args.spec).stem
+    if args.dry_run:
+        from drill_sim.sweep.store import Store
+
+        cases = sweep.cases()
+        todo = Store(out).pending(sweep.cases(Store(out).bag_dir), sweep.spec.keep_bags)
+        print(f"{args.spec}: {len(cases)} cases ({', '.join(sweep.axis_keys) or 'no axes'}; "
+              f"{sweep.spec.sampling.method} sampling, {sweep.spec.repeats} repeat(s)), "
+              f"{sweep.duration:g} s each scored from {sweep.score_from:g} s; {len(todo)} to run in {out}")
+        return 0
+    from drill_sim.sweep import runner
+
+    result = runner.run(sweep, out, args.workers, args.scheduler, csv=args.csv, progress=args.progress)
+    state = "interrupted" if result.interrupted else "done"
+    print(f"sweep {args.spec}: {state}: {result.done} of {result.total} cases finished "
+          f"({result.ran} this run, {result.skipped} from earlier), {result.failed} failed"
+          + (f", {result.lost} lost (re-run to retry)" if result.lost else "") + f"; {result.wall_time:.1f} s")
+    print(f"table: {result.table}" + (f" and {result.out / 'results.csv'}" if args.csv else ""))
+    if args.plot:
+        from drill_sim.sweep.plot import write_figures
+
+        figures = write_figures(sweep, result.table, result.out / "figures")
+        print(f"figures: {', '.join(str(f) for f in figures) or 'none (no case finished ok, or no plots and no 2-D grid)'}")
+    if result.interrupted:
+        print(f"re-run the same command to finish the other {result.total - result.done} cases")
+        return 130
+    return 0
+
+
 def _cmd_pub(args: argparse.Namespace) -> int:
     from drill_sim.ros import tools
 
@@ -532,6 +583,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.json:
             Path(args.json).write_text(soak.as_json(result))
         return 0 if result.exit_code == 0 else 1
+    if args.sweep:
+        from drill_sim.sweep import bench as sweep_bench
+
+        figures = sweep_bench.run(args.config, cases_per_worker=args.sweep_cases)
+        print(sweep_bench.report(figures))
+        if args.json:
+            Path(args.json).write_text(json.dumps(figures, indent=2))
+        return 0
     figures = bench.run(args.config, args.seconds, tuple(args.elements),
                         args.realtime_seconds if args.node else None, args.fast_seconds)
     print(bench.report(figures))

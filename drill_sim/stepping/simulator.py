@@ -19,7 +19,7 @@ from time import perf_counter
 from collections.abc import Callable
 import copy
 from dataclasses import dataclass, fields
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -328,7 +328,7 @@ class Simulator:
         s.a[:] = self._rest_acceleration(s)
         self._factorise(self._level(0), s.kernel_state, s.commands)
 
-    def retune(self, overrides: list[str] | tuple[str, ...] | dict[str, object]) -> Config:
+    def retune(self, overrides: list[str] | tuple[str, ...] | dict[str, Any]) -> Config:
         """Change parameters that change in the field, mid-run; returns the new config.
 
         Allowed: the formation (``bit.rgd.*``, ``bit.velocity_weakening.*``), wall friction,
