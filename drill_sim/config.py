@@ -178,6 +178,14 @@ class Contact(_Model):
         "sets the stick spring k_t = μ_s w_b / s_0",
         gt=0,
     )
+    point_spacing: float = param(
+        10.0,
+        "m",
+        "l_c",
+        "longest pipe between wall contact points: an element longer than this also touches the wall at points "
+        "inside it (its deflection interpolated), so a coarse mesh still holds the pipe on the wall",
+        gt=0,
+    )
 
     @model_validator(mode="after")
     def _static_not_below_kinetic(self) -> Contact:

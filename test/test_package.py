@@ -22,7 +22,7 @@ PACKAGE = Path(drill_sim.__file__).resolve().parent
 
 #: Layer of each top-level part of drill_sim; a module may import its own layer and the ones below.
 LAYERS: dict[str, int] = {
-    "_lazy": 0, "config": 0, "errors": 0, "linalg": 0, "machine": 0, "outputs": 0, "shutdown": 0, "tables": 0, "units": 0,
+    "_jit": 0, "_lazy": 0, "config": 0, "errors": 0, "linalg": 0, "machine": 0, "outputs": 0, "shutdown": 0, "tables": 0, "units": 0,
     "physics": 1,
     "stepping": 2,
     "controllers": 3, "io": 3,

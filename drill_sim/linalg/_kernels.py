@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import math
 
-import numba
+from drill_sim._jit import kernel
 
-# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
-kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 
 @kernel
@@ -177,13 +175,19 @@ def decoupled_solve(rows, position, b, work):
 
 
 @kernel
-def factorise_with_diagonal(base, position, fixed_decoupled, diagonal, factor):
-    """factor ← Cholesky of base + diag(diagonal) (node-major diagonal, decoupled-order base),
-    with the rows and columns of fixed DOFs replaced by the identity. False if not SPD."""
-    bands, n = base.shape
+def with_diagonal(base, position, diagonal):
+    """A copy of ``base`` (decoupled order) plus diag(diagonal) (node-major)."""
     matrix = base.copy()
-    for i in range(n):
+    for i in range(base.shape[1]):
         matrix[0, position[i]] += diagonal[i]
+    return matrix
+
+
+@kernel
+def factorise_pinned(matrix, fixed_decoupled, factor):
+    """factor ← Cholesky of ``matrix`` with the rows and columns of fixed DOFs replaced by the
+    identity (in place on ``matrix``). False if not SPD."""
+    bands, n = matrix.shape
     for i in range(n):
         if fixed_decoupled[i]:
             for k in range(bands):

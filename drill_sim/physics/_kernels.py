@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-import numba
+from drill_sim._jit import inline_kernel, kernel
 import numpy as np
 
 from drill_sim.linalg._kernels import block_matvec_add
@@ -22,8 +22,6 @@ from drill_sim.physics.bundles import (
 )
 from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, U, V, W
 
-# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
-kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 # BitRegime values (drill_sim.outputs.BitRegime)
 REGIME_OFF_BOTTOM = 0
@@ -162,71 +160,131 @@ def element_forces(q, v, string, g, axial_force):
             g[o + _XY[i]] += spin * rz
 
 
-@kernel
-def wall_forces(q, v, string, contact, committed, trial):
-    """Borehole contact and elasto-plastic wall friction at every node.
+@inline_kernel
+def hermite(xi, length):
+    """Cubic Hermite shape functions at ξ in [0, 1] of an element of ``length`` [m].
+
+    w(ξ) = N₁ w_a + N₂ θ_a + N₃ w_b + N₄ θ_b with θ = dw/dx: N₂ and N₄ carry the length, so
+    they are [m] and the rotations [rad]. At ξ = 0 and 1 they pick the node exactly.
+    """
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    return 1.0 - 3.0 * xi2 + 2.0 * xi3, length * (xi - 2.0 * xi2 + xi3), 3.0 * xi2 - 2.0 * xi3, length * (xi3 - xi2)
+
+
+@inline_kernel
+def wall_contact(i, y, z, rate_y, rate_z, slip_y, slip_z, slip_tx, slip_u, rate_tx, rate_u, string, contact,
+                 committed, trial):
+    """Normal force and friction of wall contact point ``i`` at lateral position (y, z) [m].
 
     Contact (paper eq 9, toward the hole axis): F_n = k_im (r - δ) + c_im ṙ ≥ 0 [N] on
-    r = sqrt(v² + w²) > δ. Friction (eqs 10-11, read as in docs/model.md) opposes the contact
-    point's slip s = (t·Δc + R_c Δθx, Δu) over the step, t the circumferential direction. A
-    stick spring k_t carries the friction while |F| ≤ μ_s F_n (stuck) or μ_k F_n (after
-    slipping); beyond it the contact slides at μ_k F_n. This return mapping sticks exactly and
-    re-sticks when the slip reverses. A stuck contact also carries the damping c_t ṡ (critical
-    for the node's torsion), so the stick spring, a regularisation, does not ring; only the
-    elastic part is history (``trial.wall_force``).
+    r = sqrt(y² + z²) > δ. Friction (eqs 10-11, read as in docs/model.md) opposes the contact
+    point's slip s = (t·Δc + R_c Δθx, Δu) over the step (``slip_*``: the point's displacement
+    since the committed state), t the circumferential direction. A stick spring k_t carries the
+    friction while |F| ≤ μ_s F_n (stuck) or μ_k F_n (after slipping); beyond it the contact
+    slides at μ_k F_n. This return mapping sticks exactly and re-sticks when the slip reverses.
+    A stuck contact also carries the damping c_t ṡ (critical for the point's torsion), so the
+    stick spring, a regularisation, does not ring; only the elastic part is history
+    (``trial.wall_force``). Writes the point's trial state; returns the force on the pipe as
+    (F_n n_y, F_n n_z, F_c t_y, F_c t_z, R_c F_c, F_a): normal and friction parts apart, the
+    friction ones to be subtracted.
     """
-    q0, f_t0, stuck0 = committed.q, committed.wall_force, committed.wall_stuck
-    g, f_t, stuck, normal = trial.g, trial.wall_force, trial.wall_stuck, trial.normal
-    clearance, arms = string.clearance, string.contact_radius
-    k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
-    mu_s, mu_k = contact.mu_s, contact.mu_k
-    for i in range(clearance.size):
+    f_t0, stuck0 = committed.wall_force, committed.wall_stuck
+    f_t, stuck, normal = trial.wall_force, trial.wall_stuck, trial.normal
+    r = math.sqrt(y * y + z * z)
+    pen = r - string.clearance[i]
+    if pen <= 0.0 or r == 0.0:
+        normal[i] = 0.0
+        f_t[i, 0] = 0.0
+        f_t[i, 1] = 0.0
+        stuck[i] = 0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ny, nz = y / r, z / r
+    ty, tz = -nz, ny
+    fn = string.wall_stiffness[i] * pen + string.wall_damping[i] * (ny * rate_y + nz * rate_z)
+    if fn < 0.0:
+        fn = 0.0
+    normal[i] = fn
+    arm = string.contact_radius[i]
+    slip_c = ty * slip_y + tz * slip_z + arm * slip_tx
+    rate_c = ty * rate_y + tz * rate_z + arm * rate_tx
+    k_t, c_t = string.stick_stiffness[i], string.stick_damping[i]
+    elastic_c = f_t0[i, 0] - k_t * slip_c
+    elastic_a = f_t0[i, 1] - k_t * slip_u
+    trial_c = elastic_c - c_t * rate_c
+    trial_a = elastic_a - c_t * rate_u
+    size = math.sqrt(trial_c * trial_c + trial_a * trial_a)
+    capacity = (contact.mu_s if stuck0[i] else contact.mu_k) * fn
+    if size <= capacity:
+        fc, fa = trial_c, trial_a
+        f_t[i, 0] = elastic_c
+        f_t[i, 1] = elastic_a
+        stuck[i] = 1
+    else:
+        scale = contact.mu_k * fn / size
+        fc, fa = trial_c * scale, trial_a * scale
+        f_t[i, 0] = fc
+        f_t[i, 1] = fa
+        stuck[i] = 0
+    # friction acts on the pipe at the contact point: lateral along t, torque R_c F_c, axial
+    return fn * ny, fn * nz, fc * ty, fc * tz, arm * fc, fa
+
+
+@kernel
+def wall_forces(q, v, string, contact, committed, trial):
+    """Borehole contact and wall friction (:func:`wall_contact`) at every contact point.
+
+    At a node the point's motion is the node's. Inside an element (ξ, docs/model.md) it is the
+    element's interpolation: Hermite cubic in v (with θz = dv/dx) and w (θy = -dw/dx), linear
+    in u and θx; the point's force goes to the element's DOFs through the same shape functions
+    (consistent loads: the virtual work of the point force).
+    """
+    q0, g = committed.q, trial.g
+    n_nodes = q.size // N_DOF
+    for i in range(n_nodes):
         o = N_DOF * i
-        y, z = q[o + V], q[o + W]
-        r = math.sqrt(y * y + z * z)
-        pen = r - clearance[i]
-        if pen <= 0.0 or r == 0.0:
-            normal[i] = 0.0
-            f_t[i, 0] = 0.0
-            f_t[i, 1] = 0.0
-            stuck[i] = 0
-            continue
-        ny, nz = y / r, z / r
-        ty, tz = -nz, ny
-        rate = ny * v[o + V] + nz * v[o + W]
-        fn = k_wall[i] * pen + c_wall[i] * rate
-        if fn < 0.0:
-            fn = 0.0
-        normal[i] = fn
-        g[o + V] += fn * ny
-        g[o + W] += fn * nz
-        arm = arms[i]
-        slip_c = ty * (q[o + V] - q0[o + V]) + tz * (q[o + W] - q0[o + W]) + arm * (q[o + TX] - q0[o + TX])
-        slip_a = q[o + U] - q0[o + U]
-        rate_c = ty * v[o + V] + tz * v[o + W] + arm * v[o + TX]
-        k_t, c_t = k_stick[i], c_stick[i]
-        elastic_c = f_t0[i, 0] - k_t * slip_c
-        elastic_a = f_t0[i, 1] - k_t * slip_a
-        trial_c = elastic_c - c_t * rate_c
-        trial_a = elastic_a - c_t * v[o + U]
-        size = math.sqrt(trial_c * trial_c + trial_a * trial_a)
-        capacity = (mu_s if stuck0[i] else mu_k) * fn
-        if size <= capacity:
-            fc, fa = trial_c, trial_a
-            f_t[i, 0] = elastic_c
-            f_t[i, 1] = elastic_a
-            stuck[i] = 1
-        else:
-            scale = mu_k * fn / size
-            fc, fa = trial_c * scale, trial_a * scale
-            f_t[i, 0] = fc
-            f_t[i, 1] = fa
-            stuck[i] = 0
-        # friction acts on the pipe at the contact point: lateral along t, torque R_c F_c, axial
-        g[o + V] -= fc * ty
-        g[o + W] -= fc * tz
-        g[o + TX] -= arm * fc
-        g[o + U] -= fa
+        ny_f, nz_f, cy_f, cz_f, torque, axial = wall_contact(
+            i, q[o + V], q[o + W], v[o + V], v[o + W], q[o + V] - q0[o + V], q[o + W] - q0[o + W],
+            q[o + TX] - q0[o + TX], q[o + U] - q0[o + U], v[o + TX], v[o + U], string, contact, committed, trial)
+        g[o + V] += ny_f
+        g[o + W] += nz_f
+        g[o + V] -= cy_f
+        g[o + W] -= cz_f
+        g[o + TX] -= torque
+        g[o + U] -= axial
+    elements, xis, lengths = string.point_element, string.point_xi, string.element_length
+    for p in range(elements.size):
+        a = N_DOF * elements[p]
+        b = a + N_DOF
+        xi = xis[p]
+        h1, h2, h3, h4 = hermite(xi, lengths[elements[p]])
+        l1 = 1.0 - xi
+        y = h1 * q[a + V] + h2 * q[a + TZ] + h3 * q[b + V] + h4 * q[b + TZ]
+        z = h1 * q[a + W] - h2 * q[a + TY] + h3 * q[b + W] - h4 * q[b + TY]
+        rate_y = h1 * v[a + V] + h2 * v[a + TZ] + h3 * v[b + V] + h4 * v[b + TZ]
+        rate_z = h1 * v[a + W] - h2 * v[a + TY] + h3 * v[b + W] - h4 * v[b + TY]
+        slip_y = y - (h1 * q0[a + V] + h2 * q0[a + TZ] + h3 * q0[b + V] + h4 * q0[b + TZ])
+        slip_z = z - (h1 * q0[a + W] - h2 * q0[a + TY] + h3 * q0[b + W] - h4 * q0[b + TY])
+        slip_tx = l1 * (q[a + TX] - q0[a + TX]) + xi * (q[b + TX] - q0[b + TX])
+        slip_u = l1 * (q[a + U] - q0[a + U]) + xi * (q[b + U] - q0[b + U])
+        rate_tx = l1 * v[a + TX] + xi * v[b + TX]
+        rate_u = l1 * v[a + U] + xi * v[b + U]
+        ny_f, nz_f, cy_f, cz_f, torque, axial = wall_contact(
+            n_nodes + p, y, z, rate_y, rate_z, slip_y, slip_z, slip_tx, slip_u, rate_tx, rate_u, string, contact,
+            committed, trial)
+        fy, fz = ny_f - cy_f, nz_f - cz_f
+        g[a + V] += h1 * fy
+        g[a + TZ] += h2 * fy
+        g[b + V] += h3 * fy
+        g[b + TZ] += h4 * fy
+        g[a + W] += h1 * fz
+        g[a + TY] -= h2 * fz
+        g[b + W] += h3 * fz
+        g[b + TY] -= h4 * fz
+        g[a + TX] -= l1 * torque
+        g[b + TX] -= xi * torque
+        g[a + U] -= l1 * axial
+        g[b + U] -= xi * axial
 
 
 @kernel
@@ -486,7 +544,7 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     scale = 1.0 + alpha
     clearance, arms, normal, stuck = string.clearance, string.contact_radius, state.normal, state.wall_stuck
     k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
-    for i in range(clearance.size):
+    for i in range(q.size // N_DOF):  # the nodes; points inside elements: contact_point_tangent
         o = N_DOF * i
         r = math.sqrt(q[o + V] ** 2 + q[o + W] ** 2)
         if r > clearance[i]:
@@ -514,3 +572,66 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
         # T = K_p e + K_i (z + dt e), e = ω_cmd - ω₁, ∂ω₁/∂q₁ = c₁
         out[TX] += scale * (params.drive.kp + params.drive.ki * dt) * c1
     mud_tangent(state.v, c1, scale, string, params.mud, out)
+
+
+@kernel
+def _add_rank_one(matrix, position, dofs, shape, coefficient):
+    """matrix += coefficient · N Nᵀ on ``dofs`` (N = ``shape``), lower band storage in ``position`` order."""
+    for r in range(dofs.size):
+        pr = position[dofs[r]]
+        for c in range(dofs.size):
+            pc = position[dofs[c]]
+            if pr >= pc:
+                matrix[pr - pc, pc] += coefficient * shape[r] * shape[c]
+
+
+@kernel
+def contact_point_tangent(q, c1, alpha, string, state, position, matrix):
+    """Add the tangent of the contact points inside elements to the band ``matrix``.
+
+    The point's normal and hoop stiffness (as :func:`tangent_diagonal` has at a node, along y
+    and z) times N Nᵀ over the element's (v, θz) and (w, θy) DOFs, and the stick springs,
+    while stuck, times the linear shape functions over (u_a, u_b) and (θx_a, θx_b), scaled by
+    (1+α). The blocks stay inside one element and one DOF kind, so they fit both the node-major
+    band (half-bandwidth 11) and the decoupled one (3); ``position`` maps a node-major DOF to
+    its column (the identity for node-major storage).
+    """
+    elements, xis, lengths = string.point_element, string.point_xi, string.element_length
+    if elements.size == 0:
+        return
+    scale = 1.0 + alpha
+    n_nodes = q.size // N_DOF
+    bending = np.empty(4)
+    bending_z = np.empty(4)
+    linear = np.empty(2)
+    plane_v = np.empty(4, dtype=np.int64)
+    plane_w = np.empty(4, dtype=np.int64)
+    pair_u = np.empty(2, dtype=np.int64)
+    pair_tx = np.empty(2, dtype=np.int64)
+    for p in range(elements.size):
+        i = n_nodes + p
+        a = N_DOF * elements[p]
+        b = a + N_DOF
+        xi = xis[p]
+        h1, h2, h3, h4 = hermite(xi, lengths[elements[p]])
+        y = h1 * q[a + V] + h2 * q[a + TZ] + h3 * q[b + V] + h4 * q[b + TZ]
+        z = h1 * q[a + W] - h2 * q[a + TY] + h3 * q[b + W] - h4 * q[b + TY]
+        r = math.sqrt(y * y + z * z)
+        if r <= string.clearance[i]:
+            continue
+        ny, nz = y / r, z / r
+        normal_stiffness = string.wall_stiffness[i] + c1 * string.wall_damping[i]
+        hoop = state.normal[i] / r
+        bending[0], bending[1], bending[2], bending[3] = h1, h2, h3, h4
+        bending_z[0], bending_z[1], bending_z[2], bending_z[3] = h1, -h2, h3, -h4
+        plane_v[0], plane_v[1], plane_v[2], plane_v[3] = a + V, a + TZ, b + V, b + TZ
+        plane_w[0], plane_w[1], plane_w[2], plane_w[3] = a + W, a + TY, b + W, b + TY
+        _add_rank_one(matrix, position, plane_v, bending, scale * (normal_stiffness * ny * ny + hoop * nz * nz))
+        _add_rank_one(matrix, position, plane_w, bending_z, scale * (normal_stiffness * nz * nz + hoop * ny * ny))
+        if state.wall_stuck[i]:
+            stick = string.stick_stiffness[i] + c1 * string.stick_damping[i]
+            linear[0], linear[1] = 1.0 - xi, xi
+            pair_u[0], pair_u[1] = a + U, b + U
+            pair_tx[0], pair_tx[1] = a + TX, b + TX
+            _add_rank_one(matrix, position, pair_u, linear, scale * stick)
+            _add_rank_one(matrix, position, pair_tx, linear, scale * stick * string.contact_radius[i] ** 2)

@@ -8,10 +8,10 @@ module names the cause from the effective tension of the last good state:
   Dawson & Paslay (1984): F_s = 2 sqrt(E I w sin α / r) [N], with w the buoyed weight per metre
   [N/m], r the radial clearance [m] and α the inclination (90° here: horizontal);
 * **helical** (Chen, Lin & Cheatham 1990): F_h = 2√2 sqrt(E I w / r) [N];
-* **Euler** of the pipe between two supports of the mesh, the column load π² E I / l² [N], which
-  governs where the wall does not hold the pipe (no gravity, or spans lifted off the wall) —
-  an element cannot touch the wall between its nodes, so a coarse mesh under compression can
-  buckle "through" the wall between two contact nodes.
+* **Euler** of the pipe between two wall contact points of the model, the column load
+  π² E I / l² [N] with l the spacing of the contact points (the nodes and the points inside
+  long elements, ``contact.point_spacing``): the pipe cannot touch the wall between them, so
+  under compression it can buckle "through" the wall there.
 
 Effective tension follows the model's convention (positive in tension; compression negative).
 """
@@ -36,15 +36,15 @@ class BucklingCheck:
     load: float  # the governing buckling load [N]
     mode: str  # which: "sinusoidal", "helical", "Euler of a mesh span", "Euler of the whole string"
     section: str
-    longest_stable_span: float  # element length whose Euler load carries this compression [m]
+    longest_stable_span: float  # contact-point spacing whose Euler load carries this compression [m]
 
     @property
     def buckled(self) -> bool:
         return self.compression > self.load
 
     def describe(self) -> str:
-        advice = (f"set mesh.max_element_length below {self.longest_stable_span:.3g} m (the wall holds the pipe "
-                  f"only at nodes)" if "span" in self.mode else "lower the axial load (WOB, hook-side force)")
+        advice = (f"set contact.point_spacing below {self.longest_stable_span:.3g} m (the wall holds the pipe "
+                  f"only at its contact points)" if "span" in self.mode else "lower the axial load (WOB, hook-side force)")
         return (f"the string buckled: {self.compression / 1e3:.4g} kN of compression at x = {self.position:.4g} m "
                 f"({self.section}) exceeds its {self.mode} buckling load {self.load / 1e3:.4g} kN; {advice}")
 
@@ -69,7 +69,8 @@ def check(model: DrillstringModel, axial_force: np.ndarray) -> BucklingCheck:
     else:
         sinusoidal = 2.0 * np.sqrt(ei * weight / clearance)
         helical = math.sqrt(2.0) * sinusoidal
-        span = math.pi**2 * ei / length**2
+        points = np.bincount(model.contact_element, minlength=length.size)
+        span = math.pi**2 * ei / (length / (points + 1)) ** 2
         load = np.where(span < sinusoidal, span, np.where(compression > helical, helical, sinusoidal))
         modes = np.where(span < sinusoidal, "Euler of a mesh span",
                          np.where(compression > helical, "helical", "sinusoidal"))

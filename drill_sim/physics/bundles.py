@@ -79,12 +79,15 @@ class StringArrays(NamedTuple):
     axial_stiffness: np.ndarray  # EA per element [N]
     flow_force: np.ndarray  # constant effective-tension change from the mud flow per element [N]
     spin_inertia: np.ndarray  # (n_el, 4, 4) R = ρI_p ∫ψᵀψ dx, the gyroscopic block [kg·m]
-    clearance: np.ndarray  # radial clearance δ per node [m]
-    contact_radius: np.ndarray  # R_c, the arm of wall friction torque per node [m]
-    wall_stiffness: np.ndarray  # k_im L_i per node [N/m]
-    wall_damping: np.ndarray  # c_im L_i per node [N·s/m]
-    stick_stiffness: np.ndarray  # k_t L_i, the wall stick spring per node [N/m]
-    stick_damping: np.ndarray  # c_t, critical for the node's torsion [N·s/m]
+    # per wall contact point: the nodes first, then the points inside long elements (model.py)
+    clearance: np.ndarray  # radial clearance δ [m]
+    contact_radius: np.ndarray  # R_c, the arm of wall friction torque [m]
+    wall_stiffness: np.ndarray  # k_im L_c [N/m]
+    wall_damping: np.ndarray  # c_im L_c [N·s/m]
+    stick_stiffness: np.ndarray  # k_t L_c, the wall stick spring [N/m]
+    stick_damping: np.ndarray  # c_t, critical for the point's torsion [N·s/m]
+    point_element: np.ndarray  # element holding each interior contact point (int64)
+    point_xi: np.ndarray  # its position in that element, ξ in (0, 1) from the element's first node
     constant_force: np.ndarray  # f_ext: gravity and flow drag per DOF [N, N·m]
     fixed: np.ndarray  # bool per DOF: Dirichlet, held at 0
     bit_dof: int  # index of the bit node's u; its θx is bit_dof + TX
@@ -173,9 +176,9 @@ class StepState(NamedTuple):
     v: np.ndarray  # velocities [m/s, rad/s]
     a: np.ndarray  # accelerations [m/s², rad/s²]
     g: np.ndarray  # net non-inertial force K q + C v + f_nl - f_ext [N, N·m] (HHT needs it)
-    wall_force: np.ndarray  # (n_nodes, 2) elastic wall friction force (circumferential, axial) [N]
-    wall_stuck: np.ndarray  # (n_nodes,) int8: 1 while the contact's stick spring holds
-    normal: np.ndarray  # (n_nodes,) wall normal force [N]
+    wall_force: np.ndarray  # (n_contacts, 2) elastic wall friction force (circumferential, axial) [N]
+    wall_stuck: np.ndarray  # (n_contacts,) int8: 1 while the contact's stick spring holds
+    normal: np.ndarray  # (n_contacts,) wall normal force [N]; the first n_nodes at the nodes
     axial_force: np.ndarray  # (n_el,) effective tension [N]
     bit: np.ndarray  # B_* vector
     drive: np.ndarray  # D_* vector
@@ -194,9 +197,10 @@ def string_arrays(model: DrillstringModel) -> StringArrays:
     return StringArrays(
         element_length=model.element_length, axial_stiffness=model.element_axial_stiffness,
         flow_force=model.element_flow_force, spin_inertia=model.element_spin_inertia,
-        clearance=model.node_clearance, contact_radius=model.node_contact_radius,
-        wall_stiffness=model.node_wall_stiffness, wall_damping=model.node_wall_damping,
-        stick_stiffness=model.node_stick_stiffness, stick_damping=model.node_stick_damping,
+        clearance=model.contact_clearance, contact_radius=model.contact_radius,
+        wall_stiffness=model.contact_wall_stiffness, wall_damping=model.contact_wall_damping,
+        stick_stiffness=model.contact_stick_stiffness, stick_damping=model.contact_stick_damping,
+        point_element=model.contact_element, point_xi=model.contact_xi,
         constant_force=model.constant_force, fixed=model.fixed, bit_dof=model.bit_node * N_DOF + U,
         pipe_radius=model.node_pipe_radius, tributary=model.node_tributary,
         hole_radius=0.5 * model.config.well.hole_diameter,
@@ -237,7 +241,7 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
 
 def new_step_state(model: DrillstringModel) -> StepState:
     """A zeroed :class:`StepState` sized for ``model``."""
-    n, nn, ne = model.n_dof, model.n_nodes, model.element_length.size
+    n, nn, ne = model.n_dof, model.n_contacts, model.element_length.size
     return StepState(q=np.zeros(n), v=np.zeros(n), a=np.zeros(n), g=np.zeros(n), wall_force=np.zeros((nn, 2)),
                      wall_stuck=np.zeros(nn, dtype=np.int8), normal=np.zeros(nn), axial_force=np.zeros(ne),
                      bit=np.zeros(B_COUNT), drive=np.zeros(D_COUNT))

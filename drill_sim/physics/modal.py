@@ -26,6 +26,7 @@ import scipy.sparse.linalg
 
 from drill_sim.config import BitLaw, Config
 from drill_sim.physics.model import DOF, N_DOF, DrillstringModel, build_model
+from drill_sim.physics import _kernels as kernels
 from drill_sim.physics import bundles
 from drill_sim.units import RPM_PER_HZ
 from drill_sim.physics.statics import start_equilibrium
@@ -70,7 +71,7 @@ def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = Modal
     eq = start_equilibrium(model, params)
     stiffness = model.stiffness + model.geometric_stiffness(eq.axial_force)
     if boundary.wall_contact:
-        for node in map(int, np.flatnonzero(eq.normal_force > 0)):
+        for node in map(int, np.flatnonzero(eq.normal_force[: model.n_nodes] > 0)):
             y, z = eq.q[model.dof(node, "v")], eq.q[model.dof(node, "w")]
             r = np.hypot(y, z)
             ny, nz = y / r, z / r
@@ -82,6 +83,10 @@ def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = Modal
             stiffness[0, iv] += k * ny * ny + hoop * nz * nz
             stiffness[1, iv] += (k - hoop) * ny * nz
             stiffness[0, iv + 1] += k * nz * nz + hoop * ny * ny
+        if model.contact_element.size:  # the points inside long elements, as the time stepper has them
+            state = bundles.new_step_state(model)._replace(normal=eq.normal_force)
+            kernels.contact_point_tangent(eq.q, 0.0, 0.0, bundles.string_arrays(model), state,
+                                          np.arange(model.n_dof), stiffness)
     fixed = model.fixed.copy()
     top_u, top_t = model.dof(0, "u"), model.dof(0, "theta_x")
     bit_u, bit_t = model.dof(model.bit_node, "u"), model.dof(model.bit_node, "theta_x")

@@ -30,8 +30,18 @@ Modelling choices made here, where the paper is silent or garbled (docs/model.md
 * **Damping (eq 28).** C = Θ₁M + Θ₂K on the distributed string (lumped top-drive, vertical-string
   and bit masses excluded, so a rigidly spinning string sees no Rayleigh drag from them), plus
   the fluid damping above.
-* **Contact (eq 9).** Lumped at nodes with the tributary length, per-metre penalty stiffness,
-  clearance (D_h - D_c)/2 where D_c is the stabiliser diameter or the larger adjacent pipe OD.
+* **Contact (eq 9).** Lumped at contact points with their tributary length, per-metre penalty
+  stiffness, clearance (D_h - D_c)/2 where D_c is the stabiliser diameter or the larger adjacent
+  pipe OD. The contact points are the nodes and, in an element longer than
+  ``contact.point_spacing``, equally spaced points inside it (``contact_element``,
+  ``contact_xi``), where the pipe's position is the element's own interpolation (Hermite cubic
+  in bending, linear in u and θx; the shear correction of the Timoshenko shape functions,
+  Φ = 12EI/(κGAl²) < 10⁻³ here, is left out). The paper lumps contact at nodes of elements short
+  enough that this does not matter; on a coarse mesh, contact at nodes alone lets a long
+  element bow through the wall between them under the WOB (its Euler load π²EI/l² falls below
+  the WOB: 26 kN for 30 m of 5" pipe), which the wall in fact prevents all along the pipe
+  (the sinusoidal-buckling load of Dawson & Paslay 1984 is ~220 kN there). Interior points
+  restore that support, so the mesh can be chosen for the dynamics it must resolve.
   The stick springs of wall and bit friction are regularisations, not physics; each carries the
   damping that makes it critical for the node's torsional inertia, so a contact captured with
   some speed left settles instead of ringing (and breaking loose early).
@@ -70,14 +80,17 @@ class DrillstringModel:
     damping: np.ndarray  # C in band storage
     constant_force: np.ndarray  # gravity and flow drag [N, N·m]
     node_tributary: np.ndarray  # [m]
-    node_clearance: np.ndarray  # radial clearance δ [m]
-    node_contact_radius: np.ndarray  # R_c [m]
     node_pipe_radius: np.ndarray  # outer radius of the pipe around the node, tributary-weighted [m] (mud Couette flow)
     node_buoyed_weight: np.ndarray  # w_b·tributary length [N]
-    node_wall_stiffness: np.ndarray  # k_im·L_i [N/m]
-    node_wall_damping: np.ndarray  # c_im·L_i [N·s/m]
-    node_stick_stiffness: np.ndarray  # k_t·L_i [N/m]
-    node_stick_damping: np.ndarray  # c_t = 2 sqrt(k_t J_i)/R_c: critical for the node's torsion [N·s/m]
+    # Wall contact points: the n_nodes nodes first, then the points inside long elements.
+    contact_element: np.ndarray  # element of each interior point (int64)
+    contact_xi: np.ndarray  # its position in the element, 0 < ξ < 1 from the element's first node
+    contact_clearance: np.ndarray  # radial clearance δ [m]
+    contact_radius: np.ndarray  # R_c [m]
+    contact_wall_stiffness: np.ndarray  # k_im·L_c, L_c the point's share of the pipe [N/m]
+    contact_wall_damping: np.ndarray  # c_im·L_c [N·s/m]
+    contact_stick_stiffness: np.ndarray  # k_t·L_c [N/m]
+    contact_stick_damping: np.ndarray  # c_t = 2 sqrt(k_t J_c)/R_c: critical for the point's torsion [N·s/m]
     fixed: np.ndarray  # bool per DOF: Dirichlet (held at 0)
     vertical_weight: float  # W_v [N]
     station_nodes: np.ndarray  # node index of each lateral sensor station
@@ -85,6 +98,19 @@ class DrillstringModel:
     @property
     def n_nodes(self) -> int:
         return self.node_x.size
+
+    @property
+    def n_contacts(self) -> int:
+        """Wall contact points: every node, and the points inside long elements."""
+        return self.contact_clearance.size
+
+    @property
+    def node_clearance(self) -> np.ndarray:
+        return self.contact_clearance[: self.n_nodes]
+
+    @property
+    def node_wall_stiffness(self) -> np.ndarray:
+        return self.contact_wall_stiffness[: self.n_nodes]
 
     @property
     def n_dof(self) -> int:
@@ -241,7 +267,21 @@ def build_model(config: Config) -> DrillstringModel:
     node_weight[:-1] += weight_per_length * lengths / 2.0
     node_weight[1:] += weight_per_length * lengths / 2.0
     contact = config.contact
-    stick_per_length = contact.static_friction * np.maximum(node_weight / tributary, 1e-9) / contact.presliding_displacement
+    # contact points: m_e interior points cut element e into m_e + 1 spans of h_e <= point_spacing
+    inside = np.maximum(np.ceil(lengths / contact.point_spacing - 1e-9).astype(np.int64) - 1, 0)
+    span = lengths / (inside + 1)
+    point_element = np.repeat(np.arange(n_el), inside)
+    point_xi = np.concatenate([np.arange(1, m + 1) / (m + 1) for m in inside]) if inside.any() else np.zeros(0)
+    node_share = np.zeros(n_nodes)  # each node's share of the wall: half the span on either side
+    node_share[:-1] += span / 2.0
+    node_share[1:] += span / 2.0
+    share = np.r_[node_share, span[point_element]]
+    point_od = od[point_element]
+    contact_diameter = np.r_[contact_diameter, point_od]
+    weight_per_metre = np.r_[np.maximum(node_weight / tributary, 1e-9), weight_per_length[point_element]]
+    stick_per_length = contact.static_friction * weight_per_metre / contact.presliding_displacement
+    polar = np.array([sections[i].polar_inertia_per_length for i in element_section])
+    torsion_inertia = np.r_[mass[0, DOF["theta_x"] :: N_DOF], polar[point_element] * span[point_element]]
 
     fixed = np.zeros(n_dof, dtype=bool)
     for node in (0, n_nodes - 1):
@@ -266,15 +306,16 @@ def build_model(config: Config) -> DrillstringModel:
         damping=damping,
         constant_force=force,
         node_tributary=tributary,
-        node_clearance=0.5 * (config.well.hole_diameter - contact_diameter),
-        node_contact_radius=0.5 * contact_diameter,
         node_pipe_radius=_node_pipe_radius(od, lengths, tributary),
         node_buoyed_weight=node_weight,
-        node_wall_stiffness=contact.wall_stiffness * tributary,
-        node_wall_damping=contact.wall_damping * tributary,
-        node_stick_stiffness=stick_per_length * tributary,
-        node_stick_damping=2.0 * np.sqrt(stick_per_length * tributary * mass[0, DOF["theta_x"] :: N_DOF])
-        / (0.5 * contact_diameter),
+        contact_element=point_element,
+        contact_xi=point_xi,
+        contact_clearance=0.5 * (config.well.hole_diameter - contact_diameter),
+        contact_radius=0.5 * contact_diameter,
+        contact_wall_stiffness=contact.wall_stiffness * share,
+        contact_wall_damping=contact.wall_damping * share,
+        contact_stick_stiffness=stick_per_length * share,
+        contact_stick_damping=2.0 * np.sqrt(stick_per_length * share * torsion_inertia) / (0.5 * contact_diameter),
         fixed=fixed,
         vertical_weight=vertical_weight,
         station_nodes=station_nodes,

@@ -32,7 +32,7 @@ class Equilibrium:
     wob: float  # rock reaction on the bit [N] (0 off bottom)
     hook_load: float  # hook load that holds this state [N]
     axial_force: np.ndarray  # effective tension per element [N]
-    normal_force: np.ndarray  # wall contact force per node [N]
+    normal_force: np.ndarray  # wall contact force per contact point, nodes first (DrillstringModel) [N]
     iterations: int
 
 
@@ -59,16 +59,14 @@ def solve_static(
     q[fixed] = 0.0
 
     scale = max(np.abs(model.constant_force).max(), abs(params.drive.vertical_weight - hook_load), 1e-9)
+    g_free = np.where(fixed, 0.0, scratch.net_force(q, fixed))
     for iteration in range(1, max_iter + 1):
-        g = scratch.net_force(q, fixed)
-        g_free = np.where(fixed, 0.0, g)
         if np.abs(g_free).max() <= tol * scale and iteration > 1:
             break
         tangent = model.stiffness + model.geometric_stiffness(scratch.trial.axial_force, q)
-        tangent[0] += scratch.contact_tangent(q)
-        step = scipy.linalg.solve_banded((banded.BANDWIDTH, banded.BANDWIDTH),
-                                         banded.to_general_band(banded.pinned(tangent, fixed)), -g_free)
-        q += np.where(fixed, 0.0, step)
+        scratch.add_contact_tangent(q, tangent)
+        step = _descent_step(banded.pinned(tangent, fixed), g_free)
+        q, g_free = _line_search(scratch, q, np.where(fixed, 0.0, step), g_free, fixed)
     else:
         raise StaticsError(_failure(model, params, hook_load, on_bottom, max_iter, np.abs(g_free).max() / scale))
 
@@ -80,6 +78,54 @@ def solve_static(
         wob = 0.0
         hook = hook_load - g[top_u]  # the hook takes up the top node's reaction
     return Equilibrium(q, wob, hook, scratch.trial.axial_force.copy(), scratch.trial.normal.copy(), iteration)
+
+
+def _descent_step(tangent: np.ndarray, g_free: np.ndarray) -> np.ndarray:
+    """The Newton step -T⁻¹g, with T shifted toward its diagonal until the step goes downhill.
+
+    Under compression a span whose contact points have lifted off has a negative stiffness, so
+    T is indefinite and -T⁻¹g can climb the potential (toward a saddle: an unstable, buckled
+    equilibrium). Adding μ·diag|T| (Levenberg 1944; Marquardt 1963), μ = 10⁻⁴ … 10⁴, restores
+    a descent direction; an equilibrium found this way is a minimum, a stable one.
+    """
+    bands = (banded.BANDWIDTH, banded.BANDWIDTH)
+    step = scipy.linalg.solve_banded(bands, banded.to_general_band(tangent), -g_free)
+    shift = 1e-4
+    while float(g_free @ step) >= 0.0 and shift <= 1e4:
+        shifted = tangent.copy()
+        shifted[0] += shift * np.abs(tangent[0])
+        step = scipy.linalg.solve_banded(bands, banded.to_general_band(shifted), -g_free)
+        shift *= 10.0
+    return step
+
+
+def _line_search(scratch: _Scratch, q: np.ndarray, step: np.ndarray, g_free: np.ndarray,
+                 fixed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Newton step if it lowers the residual, else the step to the energy minimum along it.
+
+    Contact is piecewise linear: a full step computed with one set of points on the wall can
+    lift others off or press new ones in, and Newton can cycle between contact sets (a long
+    element near the top, held on the hole axis, touching down between its ends). Without
+    friction the statics are the minimum of a potential E whose gradient is the residual g,
+    so along the step E'(α) = g(q + α s)·s; a bisection on its sign (Dennis & Schnabel 1983,
+    §6.3, exact line search) finds the minimum along s, and every iteration lowers E
+    (:func:`_descent_step` makes s a descent direction).
+    """
+    norm = float(np.linalg.norm(g_free))
+    full = q + step
+    g_full = np.where(fixed, 0.0, scratch.net_force(full, fixed))
+    if float(np.linalg.norm(g_full)) < norm or float(g_full @ step) <= 0.0 or float(g_free @ step) >= 0.0:
+        return full, g_full
+    low, high = 0.0, 1.0  # E'(0) < 0, E'(1) > 0: the minimum along the step is between
+    for _ in range(12):
+        middle = 0.5 * (low + high)
+        g_mid = np.where(fixed, 0.0, scratch.net_force(q + middle * step, fixed))
+        if float(g_mid @ step) > 0.0:
+            high = middle
+        else:
+            low = middle
+    best = q + max(low, 1.0 / 4096) * step
+    return best, np.where(fixed, 0.0, scratch.net_force(best, fixed))
 
 
 def start_equilibrium(model: DrillstringModel, params: pb.Parameters) -> Equilibrium:
@@ -123,9 +169,10 @@ class _Scratch:
     """
 
     def __init__(self, model: DrillstringModel, params: pb.Parameters, hook_load: float) -> None:
-        nn = model.n_nodes
+        nn = model.n_contacts
         self.model = model
         self.stiffness = banded.to_blocks(model.stiffness)
+        self.node_major = np.arange(model.n_dof)  # contact_point_tangent's position map for node-major storage
         self.string = pb.string_arrays(model)._replace(wall_damping=np.zeros(nn), stick_damping=np.zeros(nn))
         self.params = params._replace(contact=pb.ContactParameters(mu_s=0.0, mu_k=0.0),
                                       bit=params.bit._replace(law=pb.BIT_RGD))
@@ -146,8 +193,8 @@ class _Scratch:
         g[fixed] = 0.0
         return g.copy()
 
-    def contact_tangent(self, q: np.ndarray) -> np.ndarray:
-        """Diagonal of the wall contact's tangent at ``q`` (no stick, no bit, no drive)."""
+    def add_contact_tangent(self, q: np.ndarray, tangent: np.ndarray) -> None:
+        """Add the wall contact's tangent at ``q`` (no stick, no bit, no drive) to the node-major band ``tangent``."""
         diagonal = np.zeros(q.size)
         state = self.trial._replace(wall_stuck=np.zeros_like(self.trial.wall_stuck))
         torque_mode = self.cmd.copy()
@@ -156,4 +203,5 @@ class _Scratch:
         bit_u = self.string.bit_dof
         diagonal[bit_u] = 0.0
         diagonal[bit_u + TX] = 0.0
-        return diagonal
+        tangent[0] += diagonal
+        kern.contact_point_tangent(q, 0.0, 0.0, self.string, state, self.node_major, tangent)

@@ -11,16 +11,14 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba
+from drill_sim._jit import kernel
 import numpy as np
 
-from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factorise_with_diagonal
-from drill_sim.physics._kernels import nonlinear_force, surface_at, surface_push, tangent_diagonal
+from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factorise_pinned, with_diagonal
+from drill_sim.physics._kernels import contact_point_tangent, nonlinear_force, surface_at, surface_push, tangent_diagonal
 from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
 from drill_sim.physics.dofs import TX
 
-# every kernel: cached on disk, releasing the GIL, IEEE arithmetic (bit-identical runs)
-kernel = numba.njit(cache=True, nogil=True, fastmath=False)
 
 
 class Scheme(NamedTuple):
@@ -142,9 +140,15 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
 
 @kernel
 def renew_factor(scheme, factor, string, params, cmd, state):
-    """factor ← Cholesky of S with the tangent diagonal of ``state``. False if S is not SPD."""
+    """factor ← Cholesky of S with the nonlinear tangent of ``state``. False if S is not SPD.
+
+    The tangent is the diagonal at the nodes (:func:`tangent_diagonal`) and the element blocks
+    of the contact points inside elements (:func:`contact_point_tangent`).
+    """
     tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal)
-    return factorise_with_diagonal(factor.base, factor.position, factor.fixed_decoupled, factor.diagonal, factor.rows)
+    matrix = with_diagonal(factor.base, factor.position, factor.diagonal)
+    contact_point_tangent(state.q, scheme.c1, scheme.alpha, string, state, factor.position, matrix)
+    return factorise_pinned(matrix, factor.fixed_decoupled, factor.rows)
 
 
 @kernel

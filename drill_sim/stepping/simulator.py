@@ -81,9 +81,9 @@ class SimState:
     v: np.ndarray  # velocities [m/s, rad/s]
     a: np.ndarray  # accelerations [m/s², rad/s²]
     g: np.ndarray  # net non-inertial force at the committed state (HHT needs it) [N, N·m]
-    wall_force: np.ndarray  # (n_nodes, 2) committed elastic friction force (circumferential, axial) [N]
-    wall_stuck: np.ndarray  # (n_nodes,) int8
-    normal: np.ndarray  # (n_nodes,) wall normal force [N]
+    wall_force: np.ndarray  # (n_contacts, 2) committed elastic friction force (circumferential, axial) [N]
+    wall_stuck: np.ndarray  # (n_contacts,) int8
+    normal: np.ndarray  # (n_contacts,) wall normal force [N], nodes first
     axial_force: np.ndarray  # effective tension per element [N]
     bit: np.ndarray  # B_* vector (physics.bundles)
     drive: np.ndarray  # D_* vector
@@ -206,7 +206,7 @@ class Simulator:
             commands[pb.C_WOB_TARGET] = config.top_drive.initial_wob
         state = SimState(
             time=0.0, q=eq.q.copy(), v=zeros.v, a=zeros.a, g=zeros.g, wall_force=zeros.wall_force,
-            wall_stuck=np.ones(model.n_nodes, dtype=np.int8), normal=eq.normal_force.copy(),
+            wall_stuck=np.ones(model.n_contacts, dtype=np.int8), normal=eq.normal_force.copy(),
             axial_force=eq.axial_force.copy(), bit=bit, drive=zeros.drive, surface=surface, commands=commands,
         )
         # g at rest, with the equilibrium's contact and bit state: the HHT history term

@@ -47,25 +47,37 @@ def test_helical_load_is_root_two_above_sinusoidal(make_uniform_string) -> None:
     assert above.mode == "helical" and above.load == pytest.approx(math.sqrt(2.0) * sinusoidal, rel=1e-6)
 
 
+def pushed_rod(uniform_string):
+    """The slender rod, frictionless, at rest under a light push (W_v - HL₀ = 1 % of W_v, below
+    its Euler span load): statics holds it; dropping the hook load then pushes it with the whole
+    vertical weight (18 kN, 30x the span's Euler load) within half a second."""
+    cfg = config.with_overrides(slender_rod(uniform_string, 1000.0),
+                                ["contact.static_friction=0", "contact.kinetic_friction=0"])
+    vertical = build_model(cfg).vertical_weight
+    sim = Simulator(config.with_overrides(cfg, {"top_drive.initial_hook_load": 0.99 * vertical}))
+    sim.set_hook_load_command(0.0)
+    return sim
+
+
 def test_a_step_that_fails_under_buckling_says_so_and_keeps_the_last_good_state(make_uniform_string) -> None:
-    sim = Simulator(slender_rod(make_uniform_string, 1000.0))
+    sim = pushed_rod(make_uniform_string)
     with pytest.raises(SolverError, match="buckled") as info:
         sim.advance(2.0)
     assert "reduce solver.time_step" not in str(info.value)
-    assert np.all(np.isfinite(sim.state.q))
+    assert 0.0 < sim.time < 2.0 and np.all(np.isfinite(sim.state.q))
 
 
 def test_a_diverging_trial_is_a_solver_failure_not_an_arithmetic_error(make_uniform_string) -> None:
-    """A Newton iteration that runs into NaN is a stalled step (retried, halved), never a ZeroDivisionError."""
-    sim = Simulator(slender_rod(make_uniform_string, 300.0))
-    try:
+    """A Newton iteration that runs into a division by zero or NaN is a stalled step (retried,
+    halved, then a SolverError), never a ZeroDivisionError out of a kernel (drill_sim._jit)."""
+    sim = pushed_rod(make_uniform_string)
+    with pytest.raises(SolverError):
         sim.advance(2.0)
-    except SolverError:
-        pass
     assert np.all(np.isfinite(sim.state.q))
 
 
-def test_statics_on_a_mesh_too_coarse_for_its_compression_names_the_span() -> None:
-    cfg = config.load("config/default.yaml", ["mesh.max_element_length=30"])
-    with pytest.raises(StaticsError, match=r"buckled.*mesh.max_element_length below"):
-        Simulator(cfg)
+def test_a_rod_pushed_past_its_span_load_at_rest_is_refused_at_the_start(make_uniform_string) -> None:
+    """Statics looks for a stable equilibrium (statics._descent_step): under 30x the Euler load of
+    its spans there is none, and the start says why instead of stepping from a buckled state."""
+    with pytest.raises(StaticsError, match="buckled.*contact.point_spacing below"):
+        Simulator(slender_rod(make_uniform_string, 1000.0))

@@ -38,7 +38,7 @@ def string_on_the_wall(make_uniform_string) -> Simulator:
 
 def weight_moment(sim: Simulator) -> float:
     """Σ R_c w_i over the nodes resting on the wall [N·m]."""
-    return float(np.sum(sim.equilibrium.normal_force * sim.model.node_contact_radius))
+    return float(np.sum(sim.equilibrium.normal_force * sim.model.contact_radius))
 
 
 def spin(sim: Simulator) -> np.ndarray:
@@ -52,7 +52,7 @@ def test_wall_holds_the_string_below_static_friction(string_on_the_wall: Simulat
     sim.advance(8.0)
     assert np.abs(spin(sim)).max() < 2e-3  # rad/s: settled on the wall (the rolling pendulum decays)
     assert sim.state.wall_stuck[1:-1].all()
-    friction_torque = -np.sum(sim.model.node_contact_radius * sim.state.wall_force[:, 0])
+    friction_torque = -np.sum(sim.model.contact_radius * sim.state.wall_force[:, 0])
     assert friction_torque == pytest.approx(torque, rel=0.02)
 
 

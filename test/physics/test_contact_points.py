@@ -1,0 +1,153 @@
+"""Wall contact inside long elements: the points, their tangent, and coarse meshes that hold.
+
+A long element lies on the wall along its length, not only at its nodes; the model samples the
+wall at points no further apart than ``contact.point_spacing`` (physics/model.py). Checked here:
+the points share the wall exactly, the consistent tangent is the derivative of the force, the
+wall carries the string's buoyed weight on any mesh, and statics and stepping of the default
+rig work from 5 m to 50 m elements (issue 13).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drill_sim import config
+from drill_sim.errors import StaticsError
+from drill_sim.linalg import banded
+from drill_sim.physics import _kernels as kern
+from drill_sim.physics import bundles as pb
+from drill_sim.physics.dofs import N_DOF, TY, TZ, V, W
+from drill_sim.physics.model import build_model
+from drill_sim.physics.statics import solve_static
+from drill_sim.stepping.simulator import Simulator
+
+
+def test_points_cut_each_long_element_into_equal_spans_that_share_the_wall() -> None:
+    cfg = config.load("config/default.yaml", ["mesh.max_element_length=30"])
+    model = build_model(cfg)
+    per_element = np.bincount(model.contact_element, minlength=model.element_length.size)
+    spans = model.element_length / (per_element + 1)
+    assert spans.max() <= cfg.contact.point_spacing + 1e-9
+    assert np.all(model.contact_xi > 0) and np.all(model.contact_xi < 1)
+    # the wall's stiffness is k_im per metre of pipe, whatever the mesh: Σ L_c = the string's length
+    assert model.contact_wall_stiffness.sum() == pytest.approx(cfg.contact.wall_stiffness * model.length, rel=1e-12)
+
+
+def test_a_mesh_at_the_point_spacing_has_contact_at_the_nodes_only() -> None:
+    model = build_model(config.load("config/default.yaml"))
+    assert model.n_contacts == model.n_nodes and model.contact_element.size == 0
+
+
+def test_hermite_shape_functions_interpolate_a_cubic_exactly() -> None:
+    """w(x) = x³ - 2x² + x + 3 on [0, l]: nodal values and slopes reproduce it at every ξ."""
+    length = 7.0
+
+    def w(x: float) -> float:
+        return x**3 - 2 * x**2 + x + 3
+
+    def slope(x: float) -> float:
+        return 3 * x**2 - 4 * x + 1
+
+    for xi in (0.0, 0.2, 0.5, 0.9, 1.0):
+        n1, n2, n3, n4 = kern.hermite(xi, length)
+        value = n1 * w(0.0) + n2 * slope(0.0) + n3 * w(length) + n4 * slope(length)
+        assert value == pytest.approx(w(xi * length), rel=1e-12)
+
+
+def _pressed_string(rng: np.random.Generator, friction: bool = False):
+    """A short coarse string pressed into the wall with random bending (frictionless unless asked)."""
+    no_friction = [] if friction else ["contact.static_friction=0", "contact.kinetic_friction=0"]
+    cfg = config.load("config/default.yaml", ["mesh.max_element_length=30", "sections.0.length=90", *no_friction])
+    model = build_model(cfg)
+    string = pb.string_arrays(model)._replace(wall_damping=np.zeros(model.n_contacts),
+                                              stick_damping=np.zeros(model.n_contacts))
+    params = pb.parameters(cfg, model)._replace(contact=pb.ContactParameters(0.0, 0.0))
+    q = np.zeros(model.n_dof)
+    q[V::N_DOF] = -(model.node_clearance + 0.002)
+    q[W::N_DOF] = 1e-3 * rng.standard_normal(model.n_nodes)
+    q[TY::N_DOF] = 1e-4 * rng.standard_normal(model.n_nodes)
+    q[TZ::N_DOF] = 1e-4 * rng.standard_normal(model.n_nodes)
+    return model, string, params, q
+
+
+def test_point_tangent_is_the_derivative_of_the_wall_force() -> None:
+    """Forward differences of wall_forces against tangent_diagonal + contact_point_tangent, 1e-4 relative."""
+    model, string, params, q = _pressed_string(np.random.default_rng(7))
+
+    def force(x: np.ndarray):
+        committed, trial = pb.new_step_state(model), pb.new_step_state(model)
+        committed.q[:] = x
+        kern.wall_forces(x, np.zeros_like(x), string, params.contact, committed, trial)
+        return trial.g.copy(), trial
+
+    g0, state = force(q)
+    assert model.contact_element.size > 0 and np.count_nonzero(state.normal[model.n_nodes:]) > 0
+    band, diagonal = banded.empty_band(model.n_dof), np.zeros(model.n_dof)
+    kern.tangent_diagonal(q, 1.0, 0.0, 0.0, string, params, pb.new_commands(), state, diagonal)
+    band[0] += diagonal
+    kern.contact_point_tangent(q, 0.0, 0.0, string, state, np.arange(model.n_dof), band)
+    tangent = banded.to_dense(band)
+    planes = ((V, TZ), (W, TY))  # the tangent leaves out the v-w coupling of n nᵀ (decoupled solve)
+    step = 1e-7
+    for plane in planes:
+        dofs = [d for d in range(N_DOF, model.n_dof - N_DOF) if d % N_DOF in plane]
+        for column in dofs:
+            x = q.copy()
+            x[column] += step
+            numeric = (force(x)[0] - g0) / step
+            # off a node's own diagonal (the hoop term there is exact too) within the plane
+            rows = [r for r in dofs if r // N_DOF != column // N_DOF or r == column]
+            scale = np.abs(numeric[rows]).max()
+            assert np.abs(numeric[rows] - tangent[rows, column]).max() <= 1e-4 * scale, column
+
+
+def test_the_point_tangent_fits_the_decoupled_band() -> None:
+    """Its blocks stay inside one element and one DOF kind: within the decoupled half-bandwidth 3."""
+    model, string, params, q = _pressed_string(np.random.default_rng(3), friction=True)
+    committed, trial = pb.new_step_state(model), pb.new_step_state(model)
+    committed.q[:] = q
+    kern.wall_forces(q, np.zeros_like(q), string, params.contact, committed, trial)
+    trial.wall_stuck[:] = 1  # the stick springs too
+    position = banded.decoupled_order(model.n_nodes)
+    decoupled = np.zeros((banded.DECOUPLED_BANDWIDTH + 1, model.n_dof))
+    kern.contact_point_tangent(q, 0.0, 0.0, string, trial, position, decoupled)
+    node_major = banded.empty_band(model.n_dof)
+    kern.contact_point_tangent(q, 0.0, 0.0, string, trial, np.arange(model.n_dof), node_major)
+    assert np.abs(banded.to_decoupled(node_major, position) - decoupled).max() == 0.0
+    n = model.n_nodes
+    assert np.abs(decoupled[:, :n]).max() > 0 and np.abs(decoupled[:, n : 2 * n]).max() > 0  # stick on u and θx
+
+
+@pytest.mark.parametrize("element", [30.0, 50.0])
+def test_the_wall_carries_the_buoyed_weight_on_a_coarse_mesh(element: float) -> None:
+    """Frictionless at rest, the wall force over the drill pipe is its buoyed weight (1 %)."""
+    cfg = config.load("config/default.yaml", [f"mesh.max_element_length={element}"])
+    model = build_model(cfg)
+    eq = solve_static(model, pb.parameters(cfg, model), cfg.top_drive.initial_hook_load, on_bottom=True)
+    position = np.r_[model.node_x, model.node_x[model.contact_element]
+                     + model.contact_xi * model.element_length[model.contact_element]]
+    drill_pipe = (position > 200.0) & (position < 2400.0)  # away from the top and the heavy pipe
+    share = model.contact_wall_stiffness / cfg.contact.wall_stiffness  # metres of pipe per contact point
+    middle = int(np.argmin(np.abs(model.node_x - 1300.0)))
+    per_metre = model.node_buoyed_weight[middle] / model.node_tributary[middle]
+    assert eq.normal_force[drill_pipe].sum() == pytest.approx(per_metre * share[drill_pipe].sum(), rel=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("element", [5.0, 20.0, 30.0, 50.0])
+def test_the_default_rig_starts_and_drills_on_meshes_from_5_to_50_m(element: float) -> None:
+    """Issue 13: statics and stepping on every mesh; the WOB at rest is the 10 m mesh's (0.1 %)."""
+    cfg = config.load("config/default.yaml", [f"mesh.max_element_length={element}", "top_drive.initial_speed_cmd=6"])
+    sim = Simulator(cfg)
+    reference = Simulator(config.load("config/default.yaml")).equilibrium.wob
+    assert sim.equilibrium.wob == pytest.approx(reference, rel=1e-3)
+    sim.advance(4.0)
+    out = sim.outputs()
+    assert np.all(np.isfinite(sim.state.q)) and out.wob > 0.5 * reference and out.top_drive_speed > 3.0
+
+
+def test_contact_points_too_far_apart_for_the_compression_name_the_spacing() -> None:
+    cfg = config.load("config/default.yaml", ["mesh.max_element_length=30", "contact.point_spacing=30"])
+    with pytest.raises(StaticsError, match=r"buckled.*contact.point_spacing below"):
+        Simulator(cfg)
