@@ -12,7 +12,7 @@ from pathlib import Path
 
 from drill_sim.config import Config, dump
 from drill_sim.outputs import Outputs
-from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE
+from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, WOB
 
 from . import topics as t
 from .errors import BagError
@@ -23,6 +23,7 @@ COMMAND_TOPICS: dict[str, t.Topic] = {
     SPEED: t.TOP_DRIVE_SPEED_CMD,
     TORQUE: t.TOP_DRIVE_TORQUE_CMD,
     HOOK_LOAD: t.HOOK_LOAD_CMD,
+    WOB: t.WOB_CMD,
 }
 
 

@@ -63,6 +63,7 @@ DIAGNOSTICS = Topic("diagnostics", DIAGNOSTIC_ARRAY, Direction.OUTPUT)  # the no
 TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT)
 TOP_DRIVE_TORQUE_CMD = Topic("top_drive/torque_cmd", FLOAT64, Direction.INPUT)
 HOOK_LOAD_CMD = Topic("hook_load_cmd", FLOAT64, Direction.INPUT)
+WOB_CMD = Topic("wob_cmd", FLOAT64, Direction.INPUT)  # [N] autodriller set-point; a hook_load_cmd ends it
 
 #: Topics written once per :class:`~drill_sim.outputs.Outputs` sample.
 OUTPUT_TOPICS: tuple[Topic, ...] = (
@@ -77,7 +78,7 @@ OUTPUT_TOPICS: tuple[Topic, ...] = (
     LATERAL_STATE_TOPIC,
 )
 #: Command topics the simulator listens to (recorded as they are received).
-INPUT_TOPICS: tuple[Topic, ...] = (TOP_DRIVE_SPEED_CMD, TOP_DRIVE_TORQUE_CMD, HOOK_LOAD_CMD)
+INPUT_TOPICS: tuple[Topic, ...] = (TOP_DRIVE_SPEED_CMD, TOP_DRIVE_TORQUE_CMD, HOOK_LOAD_CMD, WOB_CMD)
 #: Every topic a recording can hold.
 ALL_TOPICS: tuple[Topic, ...] = (*OUTPUT_TOPICS, CONFIG, DIAGNOSTICS, *INPUT_TOPICS)
 

@@ -32,6 +32,7 @@ _CHANNEL = {
     t.TOP_DRIVE_SPEED_CMD.name: "top_drive_speed",
     t.TOP_DRIVE_TORQUE_CMD.name: "top_drive_torque",
     t.HOOK_LOAD_CMD.name: "hook_load",
+    t.WOB_CMD.name: "wob",
 }
 DEFAULT_TOLERANCE = 1e-6  # max error / peak |recorded value|
 

@@ -89,6 +89,7 @@ class CommandInputs:
             t.TOP_DRIVE_SPEED_CMD.name: Simulator.set_speed_command,
             t.TOP_DRIVE_TORQUE_CMD.name: Simulator.set_torque_command,
             t.HOOK_LOAD_CMD.name: Simulator.set_hook_load_command,
+            t.WOB_CMD.name: Simulator.set_wob_command,
         }
         self.subscriptions: dict[str, Any] = {}
         for name, setter in setters.items():

@@ -29,7 +29,7 @@ import numpy as np
 from drill_sim.config import Config, DriveMode
 from drill_sim.outputs import FIELD_DTYPES, Outputs
 from drill_sim.shutdown import stop_on_signals
-from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
+from drill_sim.stepping.schedule import HOIST_CHANNELS, HOOK_LOAD, SPEED, TORQUE, WOB, Schedule
 
 if TYPE_CHECKING:
     from drill_sim.stepping.simulator import Simulator
@@ -126,14 +126,18 @@ def _current_commands(sim: Simulator) -> dict[str, float]:
     """The commands in force in the simulator, keyed like :meth:`Schedule.commands_at`."""
     commands = sim.commands()
     drive = (TORQUE, commands.torque) if commands.mode is DriveMode.TORQUE else (SPEED, commands.speed)
-    return {drive[0]: drive[1], HOOK_LOAD: commands.hook_load_cmd}
+    hoist = (HOOK_LOAD, commands.hook_load_cmd) if commands.wob_cmd is None else (WOB, commands.wob_cmd)
+    return {drive[0]: drive[1], hoist[0]: hoist[1]}
 
 
-def _apply(sim: Simulator, channel: str, value: float) -> None:
+def apply_command(sim: Simulator, channel: str, value: float) -> None:
+    """Set the simulator's command on schedule ``channel`` (:data:`~drill_sim.stepping.schedule.CHANNELS`) to ``value`` (SI)."""
     if channel == SPEED:
         sim.set_speed_command(value)
     elif channel == TORQUE:
         sim.set_torque_command(value)
+    elif channel == WOB:
+        sim.set_wob_command(value)
     else:
         sim.set_hook_load_command(value)
 
@@ -175,16 +179,18 @@ def run_headless(
         # commands at the start: the simulator's, overridden by the schedule's
         applied = _current_commands(sim)
         start = schedule.commands_at(sim.time)
-        if TORQUE in start or SPEED in start:
-            applied.pop(TORQUE, None)
-            applied.pop(SPEED, None)
+        for track in ((SPEED, TORQUE), HOIST_CHANNELS):  # the schedule's channel replaces the simulator's
+            if any(channel in start for channel in track):
+                for channel in track:
+                    applied.pop(channel, None)
         applied.update(start)
         for channel, value in applied.items():
-            _apply(sim, channel, value)
+            apply_command(sim, channel, value)
             if sink is not None:
                 sink.command(channel, sim.time, value)
         drive = SPEED if SPEED in applied else TORQUE
-        last: dict[str, object] = {"drive": (drive, applied[drive]), HOOK_LOAD: applied[HOOK_LOAD]}
+        hoist = HOOK_LOAD if HOOK_LOAD in applied else WOB
+        last: dict[str, object] = {"drive": (drive, applied[drive]), "hoist": (hoist, applied[hoist])}
 
         sample()
         if progress:
@@ -198,10 +204,10 @@ def run_headless(
             while k < n_steps:
                 if schedule:
                     for channel, value in schedule.commands_at(sim.time).items():
-                        key = HOOK_LOAD if channel == HOOK_LOAD else "drive"
-                        state = value if channel == HOOK_LOAD else (channel, value)
+                        key = "hoist" if channel in HOIST_CHANNELS else "drive"
+                        state = (channel, value)
                         if last[key] != state:
-                            _apply(sim, channel, value)
+                            apply_command(sim, channel, value)
                             last[key] = state
                             if sink is not None:
                                 sink.command(channel, sim.time, value)

@@ -14,7 +14,10 @@ Channels (SI, except where the name says the unit):
 * ``top_drive_speed`` [rad/s]: speed setpoint of the drive's speed loop (speed mode);
 * ``top_drive_rpm`` [rev/min]: the same channel given in rev/min (converted to rad/s);
 * ``top_drive_torque`` [N·m]: motor torque, applied directly (torque mode);
-* ``hook_load`` [N]: hook-load setpoint (the simulator rate-limits the applied hook load).
+* ``hook_load`` [N]: hook-load setpoint (the simulator rate-limits the applied hook load);
+* ``wob`` [N]: WOB set-point of the autodriller, which moves the hook load to hold it. The
+  hoist follows one of ``hook_load`` and ``wob`` at a time, as the drive follows one of speed
+  and torque: each entry of one switches from the other.
 
 Semantics: an entry sets the channel's target at its time, held until the channel's next
 entry; if that next entry has ``ramp: true`` the value instead moves linearly between the two.
@@ -45,11 +48,15 @@ SPEED = "top_drive_speed"
 RPM = "top_drive_rpm"
 TORQUE = "top_drive_torque"
 HOOK_LOAD = "hook_load"
+WOB = "wob"  # the autodriller's WOB set-point; the hoist's alternative to a hook-load command
 
 #: Channels an entry may set, with their unit (for messages and docs).
-CHANNELS: dict[str, str] = {SPEED: "rad/s", RPM: "rev/min", TORQUE: "N·m", HOOK_LOAD: "N"}
+CHANNELS: dict[str, str] = {SPEED: "rad/s", RPM: "rev/min", TORQUE: "N·m", HOOK_LOAD: "N", WOB: "N"}
 #: Channels that cannot be negative.
-_NON_NEGATIVE = (SPEED, RPM, HOOK_LOAD)
+_NON_NEGATIVE = (SPEED, RPM, HOOK_LOAD, WOB)
+#: The two tracks: the drive (speed or torque, its mode) and the hoist (hook load, or a WOB the autodriller holds).
+DRIVE_CHANNELS = (SPEED, TORQUE)
+HOIST_CHANNELS = (HOOK_LOAD, WOB)
 _KEYS = ("time", "ramp", *CHANNELS)
 
 
@@ -59,13 +66,13 @@ class Setpoint:
 
     index: int  # entry index in the file (for messages)
     time: float  # [s]
-    channel: str  # SPEED, TORQUE or HOOK_LOAD
+    channel: str  # SPEED, TORQUE, HOOK_LOAD or WOB
     value: float  # SI
     ramp: bool  # ramp to this value from the previous setpoint of the sequence
 
 
 class _Track:
-    """One sequence of setpoints (the drive, or the hook load) with O(log n) look-up."""
+    """One sequence of setpoints (the drive, or the hoist) with O(log n) look-up."""
 
     def __init__(self, points: list[Setpoint]) -> None:
         self.points = points
@@ -94,8 +101,8 @@ class Schedule:
     def __init__(self, setpoints: Sequence[Setpoint] = (), source: str = "schedule") -> None:
         self.source = source
         self.setpoints: tuple[Setpoint, ...] = tuple(setpoints)
-        drive = [p for p in self.setpoints if p.channel in (SPEED, TORQUE)]
-        hook = [p for p in self.setpoints if p.channel == HOOK_LOAD]
+        drive = [p for p in self.setpoints if p.channel in DRIVE_CHANNELS]
+        hook = [p for p in self.setpoints if p.channel in HOIST_CHANNELS]
         for track in (drive, hook):
             for previous, point in zip([None, *track[:-1]], track):
                 if not point.ramp:
@@ -157,9 +164,10 @@ class Schedule:
             channels = [key for key in CHANNELS if key in entry]
             if not channels:
                 raise ScheduleError(f"{where}: sets no channel (give one of {', '.join(CHANNELS)})")
-            drive = [key for key in channels if key in (SPEED, RPM, TORQUE)]
-            if len(drive) > 1:
-                raise ScheduleError(f"{where}.{drive[1]}: conflicts with {drive[0]} in the same entry")
+            for group in ((SPEED, RPM, TORQUE), HOIST_CHANNELS):
+                same = [key for key in channels if key in group]
+                if len(same) > 1:
+                    raise ScheduleError(f"{where}.{same[1]}: conflicts with {same[0]} in the same entry")
             for key in channels:
                 value = _number(entry[key], f"{where}.{key}")
                 if key in _NON_NEGATIVE and value < 0:
@@ -187,7 +195,8 @@ class Schedule:
         """The setpoints in force at simulated time ``t``: channel -> SI value.
 
         Holds at most one of ``top_drive_speed``/``top_drive_torque`` (the drive's mode at
-        ``t``) and ``hook_load``; a channel before its first entry is absent.
+        ``t``) and one of ``hook_load``/``wob`` (what the hoist follows at ``t``); a channel
+        before its first entry is absent.
         """
         result: dict[str, float] = {}
         for track in (self._drive, self._hook):

@@ -43,7 +43,8 @@ import numpy as np
 from drill_sim.config import Config, from_mapping, with_overrides
 from drill_sim.errors import ConfigError, DrillSimError, SolverError
 from drill_sim.outputs import Outputs
-from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
+from drill_sim.stepping.run import apply_command
+from drill_sim.stepping.schedule import HOIST_CHANNELS, SPEED, TORQUE, Schedule
 
 if TYPE_CHECKING:
     from drill_sim.controllers import Controller
@@ -265,7 +266,7 @@ def _run_controlled(sim, case: Case, formation: list[tuple[float, dict[str, floa
     periods = round(case.duration / period)
     setpoint = sim.config.top_drive.initial_speed_cmd
     sink.start(sim.config, sim.time)
-    hook = None
+    hoist: tuple[str, float] | None = None
     for k in range(periods + 1):
         while formation and formation[0][0] <= sim.time + 1e-9:
             sim.retune(formation.pop(0)[1])
@@ -274,10 +275,11 @@ def _run_controlled(sim, case: Case, formation: list[tuple[float, dict[str, floa
         if k == periods:
             break
         wanted = case.schedule.commands_at(sim.time)
-        if wanted.get(HOOK_LOAD, hook) != hook:
-            hook = wanted[HOOK_LOAD]
-            sim.set_hook_load_command(hook)
-            sink.command(HOOK_LOAD, sim.time, hook)
+        wanted_hoist = next(((c, wanted[c]) for c in HOIST_CHANNELS if c in wanted), hoist)
+        if wanted_hoist is not None and wanted_hoist != hoist:
+            hoist = wanted_hoist
+            apply_command(sim, *hoist)
+            sink.command(hoist[0], sim.time, hoist[1])
         measured = Measurement(out.time, out.top_drive_speed, out.motor_torque, out.surface_torque, out.hook_load,
                                math.nan, wanted.get(SPEED, setpoint))
         command = controller.update(measured, period)

@@ -53,7 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError
-from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
+from drill_sim.stepping.schedule import DRIVE_CHANNELS, HOIST_CHANNELS, TORQUE, Schedule
 
 from . import sampling
 from .case import RPM_TO_RAD_S, Case, controller_gains
@@ -230,7 +230,7 @@ class Sweep:
                 wob = float(value)
             else:
                 overrides[key] = value
-        for key, channels in ((DRIVE_RPM, (SPEED, TORQUE)), (WOB, (HOOK_LOAD,))):
+        for key, channels in ((DRIVE_RPM, DRIVE_CHANNELS), (WOB, HOIST_CHANNELS)):
             first = [sp for sp in schedule.setpoints if sp.channel in channels and sp.time == 0.0]
             if key in point.values and first:
                 raise SpecError(f"{self.path}: case {index}: {key} would have no effect: {schedule.source} "

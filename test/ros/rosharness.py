@@ -81,7 +81,7 @@ class Controller:
         self.received: dict[str, list[Any]] = defaultdict(list)
         self._subs: list[Any] = []
         self.pubs = {name: self.node.create_publisher(Float64, name, 100)
-                     for name in ("top_drive/speed_cmd", "top_drive/torque_cmd", "hook_load_cmd")}
+                     for name in ("top_drive/speed_cmd", "top_drive/torque_cmd", "hook_load_cmd", "wob_cmd")}
 
     def subscribe(self, name: str, msgtype: Any, latched: bool = False) -> None:
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,

@@ -84,6 +84,22 @@ def test_lower_hook_load_raises_wob(start_node, controller_for) -> None:
     assert after.wob > before.wob + 10e3, (before.wob, after.wob)
 
 
+def test_wob_cmd_holds_the_wob_through_the_hook_load(start_node, controller_for) -> None:
+    """The autodriller (issue 9): a WOB set-point on /wob_cmd moves the hook load until the WOB is it."""
+    node, ctl = _connect(start_node, controller_for)
+    before = ctl.received[STATE][0]
+    target = before.wob - 15e3
+    _answer(ctl, "top_drive/speed_cmd", 6.0)  # turning: at rest the wall's static friction holds the string
+    _answer(ctl, "wob_cmd", target)
+    _step(ctl, 1500)  # 15 s: K_ad = 0.5 1/s, under stick-slip
+    ctl.spin_until(lambda: len(ctl.received[STATE]) > 1500, 10, "the states of the 15 s")
+    late = [state.wob for state in ctl.received[STATE][-500:]]  # the last 5 s, every sample
+    assert sum(late) / len(late) == pytest.approx(target, rel=0.05), (before.wob, sum(late) / len(late))
+    assert ctl.received[STATE][-1].hook_load > before.hook_load + 5e3  # the hoist took the load up
+    _answer(ctl, "wob_cmd", -1.0)
+    assert "refused command on /wob_cmd: value -1.0" in node.log()
+
+
 def _lockstep_run(start_node, controller_for, name: str) -> list[tuple]:
     node, ctl = _connect(start_node, controller_for, name=name)
     for k in range(60):  # each state answered by one command

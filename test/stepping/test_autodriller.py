@@ -55,3 +55,24 @@ def test_a_bad_wob_command_is_refused(value) -> None:
 def test_an_initial_wob_beyond_what_the_string_pushes_is_a_one_line_error() -> None:
     with pytest.raises(StaticsError, match="initial_wob"):
         Simulator(config.load("config/default.yaml", ["top_drive.initial_wob=5e7"]))
+
+
+def test_a_schedule_wob_entry_drives_the_autodriller_and_is_recorded(tmp_path) -> None:
+    """The ``wob`` schedule channel: the hoist's alternative to ``hook_load``, recorded on /wob_cmd."""
+    from drill_sim.io.reader import read_bag
+    from drill_sim.io.recorder import BagRecorder
+    from drill_sim.io.sink import BagSink
+    from drill_sim.stepping.run import run_headless
+    from drill_sim.stepping.schedule import Schedule
+
+    # turning: a string at rest on the wall is held by its static friction and the hook cannot move the bit
+    sim = Simulator(config.load(None, ["sections.0.length=200", "top_drive.initial_speed_cmd=6"]))
+    target = sim.equilibrium.wob - 15e3
+    schedule = Schedule.from_entries([{"time": 1.0, "wob": target}, {"time": 14.0, "hook_load": 9.5e5}])
+    sink = BagSink(BagRecorder(tmp_path / "wob.mcap"))
+    result = run_headless(sim, 15.0, schedule, sink, progress=False)
+    held = result.samples.wob[(result.samples.time > 10.0) & (result.samples.time < 14.0)]
+    assert held.mean() == pytest.approx(target, rel=0.05)
+    assert sim.commands().wob_cmd is None  # the hook-load entry at 9 s ended it
+    wob_cmd = read_bag(sink.directory, ["wob_cmd"])["wob_cmd"]
+    assert [round(v) for v in wob_cmd.fields["data"]] == [round(target)]

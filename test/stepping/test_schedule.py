@@ -118,8 +118,8 @@ def test_refusals_name_entry_and_key(tmp_path: Path, text: str, match: str) -> N
 def test_csv_refusals(tmp_path: Path) -> None:
     with pytest.raises(ScheduleError, match=r"commands\[1\]\.hook_load: 'heavy' is not a number"):
         _schedule(tmp_path, "time,hook_load\n0,1\n1,heavy\n", "s.csv")
-    with pytest.raises(ScheduleError, match=r"commands\[0\]\.wob: unknown key"):
-        _schedule(tmp_path, "time,hook_load,wob\n0,1,\n", "s.csv")
+    with pytest.raises(ScheduleError, match=r"commands\[0\]\.wobble: unknown key"):
+        _schedule(tmp_path, "time,hook_load,wobble\n0,1,\n", "s.csv")
 
 
 def test_missing_file(tmp_path: Path) -> None:
@@ -148,3 +148,21 @@ def test_steady_tells_when_a_run_may_step_through_in_one_go() -> None:
     assert not schedule.steady(19.5, 20.0)  # the hook-load entry at 20 s
     assert schedule.steady(20.0, 1e9)
     assert Schedule().steady(0.0, 1e9)
+
+
+@pytest.mark.parametrize(("entry", "needle"), [
+    ({"time": 0.0, "wob": 1e5, "hook_load": 9e5}, "commands[0].wob: conflicts with hook_load"),
+    ({"time": 0.0, "wob": -1.0}, "commands[0].wob: -1 N is negative"),
+    ({"time": 0.0, "wob": "heavy"}, "commands[0].wob: 'heavy' is not a number"),
+])
+def test_a_bad_wob_entry_is_one_line(entry, needle) -> None:
+    with pytest.raises(ScheduleError) as info:
+        Schedule.from_entries([entry])
+    assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_wob_and_hook_load_share_the_hoist_track() -> None:
+    s = Schedule.from_entries([{"time": 0.0, "hook_load": 9e5}, {"time": 2.0, "wob": 1.2e5}, {"time": 4.0, "hook_load": 9.2e5}])
+    assert s.commands_at(1.0) == {"hook_load": 9e5}
+    assert s.commands_at(3.0) == {"wob": 1.2e5}
+    assert s.commands_at(5.0) == {"hook_load": 9.2e5}
