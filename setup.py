@@ -1,11 +1,11 @@
 """Packaging for drill_sim: works with plain pip and with colcon (ament_python).
 
-The ROS interface definitions live once, in ``msg_defs/msg`` (the ``drill_sim_msgs``
+The ROS interface definitions live once, in ``msg_defs/{msg,srv}`` (the ``drill_sim_msgs``
 interface package that colcon builds), and the stock configs in ``config/``. Two copies
 are installed from there so every way of installing can find them:
 
 * ``data_files`` put them under ``<prefix>/share/drill_sim/`` (the ament layout);
-* ``build_py`` below copies them into the package as ``drill_sim/_share/{msg,config}``
+* ``build_py`` below copies them into the package as ``drill_sim/_share/{msg,srv,config}``
   so a wheel carries them as package data (found with ``importlib.resources``).
 
 An editable install (``pip install -e .``) copies nothing: the code runs from the source
@@ -23,7 +23,7 @@ from setuptools.command.build_py import build_py
 
 PACKAGE = "drill_sim"
 HERE = Path(__file__).resolve().parent
-SHARED = {"msg": "msg_defs/msg/*.msg", "config": "config/*.yaml"}
+SHARED = {"msg": "msg_defs/msg/*.msg", "srv": "msg_defs/srv/*.srv", "config": "config/*.yaml"}
 
 
 class BuildPyWithShare(build_py):
@@ -52,6 +52,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
         (f"share/{PACKAGE}/msg_defs/msg", sorted(glob("msg_defs/msg/*.msg"))),
+        (f"share/{PACKAGE}/msg_defs/srv", sorted(glob("msg_defs/srv/*.srv"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
         (f"share/{PACKAGE}/layouts", sorted(glob("layouts/*"))),  # Foxglove / PlotJuggler layouts
         (f"share/{PACKAGE}/docs", sorted(glob("docs/*.md"))),  # the model and its references
@@ -67,6 +68,7 @@ setup(
         "tqdm",
         "matplotlib",  # drill-sim analyze --plot/--report (Agg backend, no display)
         "lasio",  # drill-sim bag export --las (pure Python)
+        "foxglove-sdk>=0.30",  # live Foxglove WebSocket server (drill-sim run --live, sim_node foxglove_port)
         "ros-rclpy[fastrtps]",
         "ros-std-msgs",
         "ros-std-srvs",  # std_srvs/srv/Trigger (~/reset)
@@ -76,7 +78,7 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        "test": ["pytest", "hypothesis", "colcon-common-extensions", "pyarrow"],  # colcon: test_colcon_build; pyarrow: parquet export
+        "test": ["pytest", "hypothesis", "colcon-common-extensions", "pyarrow", "websockets"],  # colcon: test_colcon_build; pyarrow: parquet export; websockets: the live-server client
         "export": ["pyarrow"],  # drill-sim bag export --parquet (a 40 MB wheel most users do not need)
     },
     zip_safe=False,

@@ -23,6 +23,10 @@ class CommandError(DrillSimError):
     """A command value (NaN, infinite, negative, beyond limits) that is refused."""
 
 
+class LiveServerError(DrillSimError):
+    """The live Foxglove server cannot start (address in use, a host that cannot be bound)."""
+
+
 class SolverError(DrillSimError):
     """A time step failed; carries time, iterations, residual and the physical cause if one was found."""
 

@@ -8,6 +8,8 @@ interface package builds from, so the bag's embedded schemas and a colcon-built
 
 from __future__ import annotations
 
+from collections.abc import Callable, Collection
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -18,7 +20,7 @@ from rosbags.typesys.store import Typestore
 from drill_sim.outputs import Outputs
 
 from . import topics as t
-from .resources import msg_dir
+from .resources import msg_dir, srv_dir
 
 #: Newest store first; the PyPI ROS wheels (rclpy 9, std_msgs 5.5) are ROS 2 Kilted.
 _STORE_PREFERENCE = ("ROS2_KILTED", "ROS2_JAZZY", "ROS2_HUMBLE")
@@ -137,19 +139,33 @@ def lateral_state_msg(out: Outputs) -> Any:
     return types[t.LATERAL_STATE](header=header(seconds_to_ns(out.time)), stations=stations)
 
 
+#: How each output topic's message is made from a sample, by relative topic name.
+OUTPUT_MESSAGES: dict[str, Callable[[Outputs], Any]] = {
+    t.DRILL_STATE_TOPIC.name: drill_state_msg,
+    t.BIT_RPM.name: lambda out: float64_msg(out.bit_rpm),
+    t.BIT_WOB.name: lambda out: float64_msg(out.wob),
+    t.BIT_TOB.name: lambda out: float64_msg(out.tob),
+    t.TOP_DRIVE_SPEED.name: lambda out: float64_msg(out.top_drive_speed),
+    t.TOP_DRIVE_TORQUE.name: lambda out: float64_msg(out.motor_torque),
+    t.HOOK_LOAD.name: lambda out: float64_msg(out.hook_load),
+    t.BIT_WRENCH.name: wrench_msg,
+    t.LATERAL_STATE_TOPIC.name: lateral_state_msg,
+}
+
+
 def outputs_to_messages(out: Outputs) -> dict[str, Any]:
     """All output-topic messages for one sample, keyed by relative topic name."""
-    return {
-        t.DRILL_STATE_TOPIC.name: drill_state_msg(out),
-        t.BIT_RPM.name: float64_msg(out.bit_rpm),
-        t.BIT_WOB.name: float64_msg(out.wob),
-        t.BIT_TOB.name: float64_msg(out.tob),
-        t.TOP_DRIVE_SPEED.name: float64_msg(out.top_drive_speed),
-        t.TOP_DRIVE_TORQUE.name: float64_msg(out.motor_torque),
-        t.HOOK_LOAD.name: float64_msg(out.hook_load),
-        t.BIT_WRENCH.name: wrench_msg(out),
-        t.LATERAL_STATE_TOPIC.name: lateral_state_msg(out),
-    }
+    return {name: make(out) for name, make in OUTPUT_MESSAGES.items()}
+
+
+def encode_outputs(out: Outputs, names: Collection[str] | None = None) -> list[tuple[str, bytes]]:
+    """``(relative topic name, CDR bytes)`` of one sample on every output topic, or on ``names`` only.
+
+    The one serialisation of a sample: the recorder writes these bytes, the live server sends
+    them (only for the topics somebody subscribed to).
+    """
+    wanted = OUTPUT_MESSAGES if names is None else [name for name in OUTPUT_MESSAGES if name in names]
+    return [(name, serialize(OUTPUT_MESSAGES[name](out), t.topic(name).msgtype)) for name in wanted]
 
 
 def serialize(msg: Any, msgtype: str) -> bytes:
@@ -160,3 +176,76 @@ def serialize(msg: Any, msgtype: str) -> bytes:
 def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     """Inverse of :func:`serialize`."""
     return typestore().deserialize_cdr(data, msgtype)
+
+
+@lru_cache(maxsize=None)
+def schema_text(msgtype: str) -> str:
+    """The ``ros2msg`` schema of a type: its definition followed by every type it uses.
+
+    This is what rosbag2 writes into an MCAP ``Schema`` record and what Foxglove parses (from
+    a bag or from a live WebSocket channel) to decode CDR without a ROS install.
+    """
+    text, _ = typestore().generate_msgdef(msgtype, ros_version=2)
+    return text
+
+
+# ------------------------------------------------------------------ services
+
+#: Stock services the node offers. rosbags knows no service types, so the definition of
+#: ``std_srvs/srv/Trigger`` (unchanged since ROS 2 Ardent) is given here.
+_STOCK_SERVICES = {"std_srvs/srv/Trigger": "---\nbool success\nstring message\n"}
+
+
+@dataclass(frozen=True)
+class ServiceType:
+    """A ROS 2 service type and its request/response message types.
+
+    ``request``/``response`` are the names in the typestore (rosbags files every type under
+    ``pkg/msg/``); ``request_schema_name``/``response_schema_name`` are the ROS 2 names
+    (``pkg/srv/Name_Request``) that Foxglove is shown.
+    """
+
+    name: str
+    request: str
+    response: str
+
+    @property
+    def request_schema_name(self) -> str:
+        return self.request.replace("/msg/", "/srv/", 1)
+
+    @property
+    def response_schema_name(self) -> str:
+        return self.response.replace("/msg/", "/srv/", 1)
+
+
+def _split_srv(text: str, name: str) -> tuple[str, str]:
+    lines = text.splitlines()
+    separators = [i for i, line in enumerate(lines) if line.strip() == "---"]
+    if len(separators) != 1:
+        raise ValueError(f"{name}: a .srv definition has exactly one '---' line, found {len(separators)}")
+    i = separators[0]
+    return "\n".join(lines[:i]) + "\n", "\n".join(lines[i + 1:]) + "\n"
+
+
+@lru_cache(maxsize=None)
+def service_type(name: str) -> ServiceType:
+    """Register a service's request and response types in :func:`typestore` (once) and name them.
+
+    ``name`` is ``std_srvs/srv/Trigger`` or one of ``drill_sim_msgs/srv/*`` (``msg_defs/srv``).
+    """
+    package, kind, stem = name.split("/")
+    if kind != "srv":
+        raise ValueError(f"{name!r} is not a service type (pkg/srv/Name)")
+    if name in _STOCK_SERVICES:
+        text = _STOCK_SERVICES[name]
+    elif package == CUSTOM_PACKAGE:
+        text = (srv_dir() / f"{stem}.srv").read_text(encoding="utf-8")
+    else:
+        raise ValueError(f"unknown service type {name!r}")
+    request_text, response_text = _split_srv(text, name)
+    service = ServiceType(name, f"{package}/msg/{stem}_Request", f"{package}/msg/{stem}_Response")
+    types: dict[str, Any] = {}
+    types.update(get_types_from_msg(request_text, service.request))
+    types.update(get_types_from_msg(response_text, service.response))
+    typestore().register(types)
+    return service

@@ -37,7 +37,7 @@ from drill_sim.outputs import Outputs
 from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, write_metadata
 from .errors import BagError
-from .messages import diagnostics_msg, float64_msg, outputs_to_messages, seconds_to_ns, serialize, string_msg
+from .messages import diagnostics_msg, encode_outputs, float64_msg, schema_text, seconds_to_ns, serialize, string_msg
 from .messages import typestore
 
 
@@ -115,9 +115,8 @@ class BagRecorder:
         schema_ids: dict[str, int] = {}
         for topic in t.ALL_TOPICS:
             if topic.msgtype not in schema_ids:
-                msgdef, _ = store.generate_msgdef(topic.msgtype, ros_version=2)
                 schema_ids[topic.msgtype] = writer.register_schema(
-                    name=topic.msgtype, encoding="ros2msg", data=msgdef.encode()
+                    name=topic.msgtype, encoding="ros2msg", data=schema_text(topic.msgtype).encode()
                 )
             name = t.qualify(topic.name, self.namespace)
             type_hash = store.hash_rihs01(topic.msgtype)
@@ -176,10 +175,7 @@ class BagRecorder:
     def write_outputs(self, outputs: Outputs) -> None:
         """One sample on every output topic, all stamped with ``outputs.time``."""
         time_ns = seconds_to_ns(outputs.time)
-        encoded = [
-            (name, serialize(msg, t.topic(name).msgtype))
-            for name, msg in outputs_to_messages(outputs).items()
-        ]
+        encoded = encode_outputs(outputs)
         with self._lock:
             for name, data in encoded:
                 self._write_locked(name, time_ns, data)

@@ -3,12 +3,12 @@
 The .msg files live once, in ``msg_defs/msg`` of the source tree (the ``drill_sim_msgs``
 interface package). Depending on how drill_sim was installed they are found at one of:
 
-1. ``$DRILL_SIM_MSG_DIR`` / ``$DRILL_SIM_CONFIG_DIR`` (explicit override);
-2. package data ``drill_sim/_share/{msg,config}`` (wheel or colcon install: ``setup.py``'s
+1. ``$DRILL_SIM_MSG_DIR`` / ``$DRILL_SIM_SRV_DIR`` / ``$DRILL_SIM_CONFIG_DIR`` (explicit override);
+2. package data ``drill_sim/_share/{msg,srv,config}`` (wheel or colcon install: ``setup.py``'s
    ``build_py`` copies them there);
-3. ``<checkout>/msg_defs/msg`` and ``<checkout>/config`` beside the package (source tree,
-   ``pip install -e``);
-4. ``<sys.prefix>/share/drill_sim/{msg_defs/msg,config}`` (ament ``data_files``).
+3. ``<checkout>/msg_defs/{msg,srv}`` and ``<checkout>/config`` beside the package (source
+   tree, ``pip install -e``);
+4. ``<sys.prefix>/share/drill_sim/{msg_defs/msg,msg_defs/srv,config}`` (ament ``data_files``).
 """
 
 from __future__ import annotations
@@ -47,6 +47,20 @@ def msg_dir() -> Path:
         ],
         "*.msg",
         "drill_sim_msgs .msg files",
+    )
+
+
+def srv_dir() -> Path:
+    """Directory holding ``Step.srv`` (the drill_sim_msgs service definitions)."""
+    return _first_dir(
+        "DRILL_SIM_SRV_DIR",
+        [
+            _PACKAGE_DIR / "_share" / "srv",
+            _PACKAGE_DIR.parent / "msg_defs" / "srv",
+            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / "srv",
+        ],
+        "*.srv",
+        "drill_sim_msgs .srv files",
     )
 
 

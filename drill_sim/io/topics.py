@@ -37,12 +37,17 @@ class Direction(Enum):
 
 @dataclass(frozen=True)
 class Topic:
-    """A topic: relative name, ROS message type, and which way it flows."""
+    """A topic: relative name, ROS message type, and which way it flows.
+
+    ``setter`` names the :class:`~drill_sim.stepping.simulator.Simulator` method a command
+    topic calls with its value (every way a command arrives, ROS or Foxglove, uses it).
+    """
 
     name: str
     msgtype: str
     direction: Direction
     latched: bool = False  # transient-local durability (the config, published once)
+    setter: str = ""  # input topics: the Simulator method that applies the command
 
     @property
     def qualified(self) -> str:
@@ -62,9 +67,9 @@ LATERAL_STATE_TOPIC = Topic("lateral/state", LATERAL_STATE, Direction.OUTPUT)
 CONFIG = Topic("drill_sim/config", STRING, Direction.OUTPUT, latched=True)
 DIAGNOSTICS = Topic("diagnostics", DIAGNOSTIC_ARRAY, Direction.OUTPUT)  # the node's health, ~1 Hz
 
-TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT)
-TOP_DRIVE_TORQUE_CMD = Topic("top_drive/torque_cmd", FLOAT64, Direction.INPUT)
-HOOK_LOAD_CMD = Topic("hook_load_cmd", FLOAT64, Direction.INPUT)
+TOP_DRIVE_SPEED_CMD = Topic("top_drive/speed_cmd", FLOAT64, Direction.INPUT, setter="set_speed_command")
+TOP_DRIVE_TORQUE_CMD = Topic("top_drive/torque_cmd", FLOAT64, Direction.INPUT, setter="set_torque_command")
+HOOK_LOAD_CMD = Topic("hook_load_cmd", FLOAT64, Direction.INPUT, setter="set_hook_load_command")
 
 #: Topics written once per :class:`~drill_sim.outputs.Outputs` sample.
 OUTPUT_TOPICS: tuple[Topic, ...] = (

@@ -1,5 +1,8 @@
 """Command subscriptions: validate, apply, record, and tell the node a command arrived.
 
+A command published by a Foxglove client on the live server (``foxglove_port``) takes the same
+path, :meth:`CommandInputs.receive`, so it is validated, recorded and counted alike.
+
 Validation is the simulator's (:class:`~drill_sim.errors.CommandError` for NaN, inf,
 negative or out-of-limit values): a refused command leaves the last valid one in force and
 logs a warning naming the topic and the value, throttled per topic (a controller that
@@ -64,35 +67,30 @@ class CommandInputs:
         self.last_refusal = ""
         self._throttles = {topic.name: _Throttle(WARN_INTERVAL_S) for topic in t.INPUT_TOPICS}
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        setters: dict[str, Callable[[Simulator, float], None]] = {
-            t.TOP_DRIVE_SPEED_CMD.name: Simulator.set_speed_command,
-            t.TOP_DRIVE_TORQUE_CMD.name: Simulator.set_torque_command,
-            t.HOOK_LOAD_CMD.name: Simulator.set_hook_load_command,
-        }
         self.subscriptions = [
-            node.create_subscription(Float64, name, self._callback(name, setter), qos)
-            for name, setter in setters.items()
+            node.create_subscription(Float64, topic.name, self._callback(topic.name), qos) for topic in t.INPUT_TOPICS
         ]
 
-    def _callback(self, name: str, setter: Callable[[Simulator, float], None]) -> Callable[[Float64], None]:
-        def receive(msg: Float64) -> None:
-            self.received[name] += 1
-            if self._recorder is not None:
-                self._recorder.write_command(name, self._now(), msg.data)
-            try:
-                setter(self._sim(), msg.data)
-            except CommandError as err:
-                self.refused += 1
-                self.last_refusal = f"{self._node.resolve_topic_name(name)}: {err}"
-                throttle = self._throttles[name]
-                if throttle.allow():
-                    extra = f" ({throttle.suppressed} more suppressed)" if throttle.suppressed else ""
-                    throttle.suppressed = 0
-                    self._node.get_logger().warning(
-                        f"refused command on {self._node.resolve_topic_name(name)}: value {msg.data!r}: {err}; "
-                        f"keeping the last valid command{extra}")
-                self._on_command(False)
-                return
-            self._on_command(True)
+    def _callback(self, name: str) -> Callable[[Float64], None]:
+        return lambda msg: self.receive(name, msg.data)
 
-        return receive
+    def receive(self, name: str, value: float) -> None:
+        """One command on the input topic ``name`` (relative), from ROS or from a Foxglove client."""
+        self.received[name] += 1
+        if self._recorder is not None:
+            self._recorder.write_command(name, self._now(), value)
+        try:
+            getattr(self._sim(), t.topic(name).setter)(value)
+        except CommandError as err:
+            self.refused += 1
+            self.last_refusal = f"{self._node.resolve_topic_name(name)}: {err}"
+            throttle = self._throttles[name]
+            if throttle.allow():
+                extra = f" ({throttle.suppressed} more suppressed)" if throttle.suppressed else ""
+                throttle.suppressed = 0
+                self._node.get_logger().warning(
+                    f"refused command on {self._node.resolve_topic_name(name)}: value {value!r}: {err}; "
+                    f"keeping the last valid command{extra}")
+            self._on_command(False)
+            return
+        self._on_command(True)

@@ -23,12 +23,8 @@ from rclpy.parameter import Parameter
 
 from drill_sim import config as cfg
 from drill_sim.errors import ConfigError
-from drill_sim.stepping.simulator import RUNTIME_KEYS, Simulator
-
-
-def runtime_keys(config: cfg.Config) -> dict[str, Any]:
-    """{dotted key: current value} of every leaf that may change at run time."""
-    return {key: value for key, value in cfg.flat(config).items() if key.startswith(RUNTIME_KEYS) and value is not None}
+from drill_sim.stepping.runtime import runtime_keys
+from drill_sim.stepping.simulator import Simulator
 
 
 def declare_start_values(node: Node, config: cfg.Config) -> cfg.Config:

@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +39,9 @@ from drill_sim.io.recorder import BagRecorder
 from drill_sim.outputs import Outputs
 from drill_sim.stepping.schedule import HOOK_LOAD, SPEED, TORQUE, Schedule
 from drill_sim.stepping.simulator import Simulator
+
+if TYPE_CHECKING:  # the live server's SDK is only imported by those who serve
+    from drill_sim.io.live import HeadlessLive
 
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 
@@ -204,6 +207,7 @@ def run_headless(
     schedule: Schedule | None = None,
     recorder: BagRecorder | None = None,
     progress: bool = True,
+    live: HeadlessLive | None = None,
 ) -> RunSummary:
     """Advance ``sim`` by ``duration`` simulated seconds (whole steps) and return the summary.
 
@@ -211,6 +215,8 @@ def run_headless(
     The recorder is opened if needed and always closed on return or exception; it gets the
     resolved config at the start, the commands in force at the start (so a bag states its
     inputs even without a schedule), every change of a command, and every output sample.
+    ``live`` (``drill-sim run --live``) gets the config and every sample too, and closes with
+    the run; its clients' commands take effect at the next sample.
     """
     if not math.isfinite(duration) or duration < 0:
         raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
@@ -227,6 +233,8 @@ def run_headless(
         if recorder is not None:
             recorder.open()
             recorder.write_config(dump(sim.config), sim.time)
+        if live is not None:
+            live.write_config(dump(sim.config), sim.time)
         # commands at the start: the simulator's, overridden by the schedule's
         applied = _current_commands(sim)
         start = schedule.commands_at(sim.time)
@@ -241,7 +249,7 @@ def run_headless(
         drive = SPEED if SPEED in applied else TORQUE
         last = {"drive": (drive, applied[drive]), HOOK_LOAD: applied[HOOK_LOAD]}
 
-        _sample(sim, buffer, recorder)
+        _sample(sim, buffer, recorder, live)
         if progress:
             from tqdm import tqdm
 
@@ -270,7 +278,7 @@ def run_headless(
                     sim.advance(block * sim.dt)
                 k += block
                 if k % every == 0:
-                    _sample(sim, buffer, recorder)
+                    _sample(sim, buffer, recorder, live)
                     if bar is not None:
                         bar.update(min(bar.total, k * sim.dt) - bar.n)
                         now = time.perf_counter()
@@ -285,15 +293,20 @@ def run_headless(
             bar.close()
         if recorder is not None:
             recorder.close()
+        if live is not None:
+            live.close()
     wall = time.perf_counter() - start_wall
     return _summary(sim, buffer.freeze(), first_step, wall, every, stop.signum, recorder)
 
 
-def _sample(sim: Simulator, buffer: _SampleBuffer, recorder: BagRecorder | None) -> None:
+def _sample(sim: Simulator, buffer: _SampleBuffer, recorder: BagRecorder | None,
+            live: HeadlessLive | None = None) -> None:
     out = sim.outputs()
     buffer.add(out)
     if recorder is not None:
         recorder.write_outputs(out)
+    if live is not None:
+        live.write_outputs(out)
 
 
 def _summary(
