@@ -67,3 +67,47 @@ def test_params_markdown() -> None:
     assert all(line.count("|") - line.count("\\|") == 6 for line in lines)
     plain = drill_sim("params")
     assert plain.returncode == 0 and "top_drive.initial_speed_cmd" in plain.stdout
+
+
+def test_run_live_serves_foxglove_and_takes_a_client_command(tmp_path: Path) -> None:
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    from foxglove_client import FoxgloveClient
+
+    from drill_sim.io import topics as t
+    from drill_sim.io.messages import deserialize, float64_msg, serialize
+
+    with socket.socket() as probe:  # a free port (the OS may hand it out again, rarely)
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "live.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "drill_sim", "run", *SHORT, "--duration", "600", "--out", str(out),
+                             "--no-progress", "--live", str(port)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                client = FoxgloveClient(f"ws://localhost:{port}", timeout=2)
+                break
+            except OSError:
+                assert proc.poll() is None and time.monotonic() < deadline, "the live server did not come up"
+                time.sleep(0.2)
+        client.subscribe("/drill/state")
+        state = deserialize(client.next_message("/drill/state")[1], t.DRILL_STATE)
+        assert state.top_drive_speed_cmd != 3.25
+        channel = client.advertise("/top_drive/speed_cmd")
+        client.publish(channel, serialize(float64_msg(3.25), t.FLOAT64))
+        client.until(lambda: any(deserialize(p, t.DRILL_STATE).top_drive_speed_cmd == 3.25
+                                 for _, p in client.received("/drill/state")), "the rig to take the client's command")
+        client.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    assert f"live: Foxglove WebSocket at ws://localhost:{port}" in stderr and "(interrupted)" in stdout
+    assert read_bag(out)["top_drive/speed_cmd"].value.tolist()[-1] == 3.25  # recorded as received

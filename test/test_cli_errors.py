@@ -77,3 +77,19 @@ def test_usage_errors_are_one_line_too() -> None:
 
 def test_recover_of_a_missing_bag(tmp_path: Path) -> None:
     _assert_one_line_error(drill_sim("bag", "recover", str(tmp_path / "none.mcap")), "no such recording")
+
+
+def test_bad_live_port_and_a_port_in_use(tmp_path: Path) -> None:
+    import socket
+
+    _assert_one_line_error(drill_sim("run", "--live", "http"), "--live", "'http' is not a port number")
+    _assert_one_line_error(drill_sim("run", "--live", "70000"), "--live", "not a port in 0..65535")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        _assert_one_line_error(
+            drill_sim("run", "--set", "sections.0.length=200", "--live", str(port), "--out", str(tmp_path / "x.mcap"),
+                      "--no-progress"),
+            f"cannot start the live Foxglove server on 127.0.0.1:{port}", "Address already in use")
+    assert not (tmp_path / "x").exists()  # refused before anything was recorded

@@ -56,6 +56,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port in 0..65535")
+    return value
+
+
 def _config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="rig configuration YAML (default: built-in defaults)")
     parser.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
@@ -75,6 +85,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="recording path (default runs/<config-stem>-<UTC timestamp>.mcap)")
     run.add_argument("--overwrite", action="store_true", help="replace an existing recording at --out")
     run.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    run.add_argument("--live", nargs="?", type=_port, const=8765, default=0, metavar="PORT",
+                     help="also serve the run to Foxglove (connection \"Foxglove WebSocket\", ws://localhost:PORT; "
+                          "default port 8765; 0: off)")
+    run.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                     help="address the live server binds to (default 127.0.0.1: this machine only)")
     run.set_defaults(handler=_cmd_run)
 
     modes = sub.add_parser("modes", help="natural frequencies and critical rotary speeds")
@@ -226,8 +241,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if recorder.paths.directory.exists() and any(recorder.paths.directory.iterdir()) and not args.overwrite:
         raise BagError(f"{recorder.paths.directory} exists and is not empty; pass --overwrite or another --out")
     sim = Simulator(config)
+    live = None
+    if args.live:
+        from drill_sim.io.live import HeadlessLive
+
+        live = HeadlessLive(sim, args.live, args.live_host, recorder=recorder,
+                            warn=lambda text: print(f"{PROG}: warning: {text}", file=sys.stderr))
+        print(f"live: Foxglove WebSocket at {live.server.url}", file=sys.stderr)
     try:
-        summary = run_headless(sim, args.duration, schedule, recorder, progress=args.progress)
+        summary = run_headless(sim, args.duration, schedule, recorder, progress=args.progress, live=live)
     except SolverError as err:
         raise _WithRecording(err, recorder.paths.directory) from None
     print(format_summary(summary))

@@ -349,7 +349,7 @@ def test_a_headless_run_streams_every_sample(config: Config, tmp_path: Path) -> 
     assert not client.alive()  # the run closed the server
 
 
-def test_a_port_in_use_is_one_line_error() -> None:
+def test_a_port_in_use_or_a_bad_host_is_a_one_line_error() -> None:
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
@@ -357,6 +357,8 @@ def test_a_port_in_use_is_one_line_error() -> None:
         with pytest.raises(LiveServerError, match=f"cannot start the live Foxglove server on 127.0.0.1:{port}: "
                                                   "Failed to bind port: Address already in use"):
             LiveServer(port).start()
+    with pytest.raises(LiveServerError, match="on no.such.host.invalid:0: Failed to bind port: failed to lookup"):
+        LiveServer(0, "no.such.host.invalid").start()
     with pytest.raises(LiveServerError, match="not in 0..65535"):
         LiveServer(70000)
 
