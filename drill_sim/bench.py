@@ -11,7 +11,9 @@ Figures, not assertions (targets live in the README, next to the figures this pr
 * time to the first step with a warm and with a cold numba cache (separate processes);
 * peak memory (resident set) of this process;
 * with ``--node``: the ROS 2 node in ``realtime`` mode (late steps per 10 000) and in ``fast``
-  mode with recording against the headless simulator (:mod:`drill_sim.ros.bench`).
+  mode with recording against the headless simulator (:mod:`drill_sim.ros.bench`);
+* with ``--live``: the cost of the live Foxglove server with nobody connected, in a ``fast``
+  node and in a headless run (:func:`drill_sim.ros.bench.bench_live`).
 
 Each case runs from the static equilibrium at 9 rad/s, the drive speed of the regular
 stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-up.
@@ -106,7 +108,7 @@ def fitted_exponent(figures: list[MeshFigure]) -> float:
 
 
 def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_realtime_s: float | None = None,
-        node_fast_s: float = 20.0) -> dict:
+        node_fast_s: float = 20.0, live_s: float | None = None) -> dict:
     base = config_module.load(config_path)
     startup_seconds(False, config_path)  # make sure the cache is warm before timing it
     figures = {
@@ -124,6 +126,10 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
         from drill_sim.ros import bench as node_bench
 
         figures["node"] = node_bench.run(node_realtime_s, node_fast_s, config_path)
+    if live_s is not None:
+        from drill_sim.ros import bench as node_bench
+
+        figures["live"] = node_bench.bench_live(live_s, config_path)
     return figures
 
 
@@ -162,4 +168,8 @@ def report(figures: dict) -> str:
         from drill_sim.ros import bench as node_bench
 
         lines += ["", *node_bench.report(figures["node"])]
+    if figures.get("live"):
+        from drill_sim.ros import bench as node_bench
+
+        lines += ["", *node_bench.report_live(figures["live"])]
     return "\n".join(lines)

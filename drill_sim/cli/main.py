@@ -114,6 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
     bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",
                        help="simulated seconds of the fast-mode and headless comparison (default 20)")
+    bench.add_argument("--live", action="store_true",
+                       help="also the live Foxglove server's cost with nobody connected (fast node, headless run)")
+    bench.add_argument("--live-seconds", type=_positive_seconds, default=10.0, metavar="S",
+                       help="simulated seconds of each run of the --live comparison (default 10)")
     bench.set_defaults(handler=_cmd_bench)
 
     pub = sub.add_parser("pub", help="send a command to a running sim_node (no ROS install needed)")
@@ -519,7 +523,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.config is not None:
         _load_config(argparse.Namespace(config=args.config, overrides=[]))  # a bad file fails in one line
     figures = bench.run(args.config, args.seconds, tuple(args.elements),
-                        args.realtime_seconds if args.node else None, args.fast_seconds)
+                        args.realtime_seconds if args.node else None, args.fast_seconds,
+                        args.live_seconds if args.live else None)
     print(bench.report(figures))
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))

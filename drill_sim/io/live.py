@@ -344,12 +344,14 @@ class LiveServer:
         known = self._parameters() if self._parameters is not None else {}
         updates: dict[str, Any] = {}
         for param in params:
-            key = param.name.removeprefix(self.parameter_prefix)
+            key, value = param.name.removeprefix(self.parameter_prefix), param.get_value()
             if key not in known:
                 self._refuse(f"param:{param.name}", f"refused a client parameter update: {param.name!r} is not a "
                                                     f"run-time parameter")
-                continue
-            updates[key] = param.get_value()
+            elif value is None:  # "unset" in the protocol; a rig parameter always has a value
+                self._refuse(f"param:{param.name}", f"refused a client parameter update: {param.name!r} needs a value")
+            else:
+                updates[key] = value
         if updates and self._set_parameters is not None:
             try:
                 self._call(lambda: self._apply_parameters(updates))

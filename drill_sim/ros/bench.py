@@ -1,4 +1,4 @@
-"""Node figures of ``drill-sim bench --node``: three runs on the same rig.
+"""Node figures of ``drill-sim bench --node`` (three runs on the same rig) and ``--live``.
 
 
 1. ``realtime`` node for ``--duration`` wall seconds (not recorded): real-time factor, late
@@ -10,12 +10,17 @@
 The node runs in this process (same code path as ``sim_node``, same figures as its
 ``diagnostics``); nothing subscribes, so DDS cost is the publishers' alone. Figures only: the
 machine's load decides them.
+
+``--live`` (:func:`bench_live`): what the live Foxglove server costs with nobody connected, in
+``fast`` mode (not recording) and in a headless run (``drill-sim run``'s loop, not recording):
+each without and with the server, alternating, ``repeats`` times; the best wall time of each
+is compared (the least disturbed run on a shared machine).
 """
 
 from __future__ import annotations
 
-import argparse
 import os
+import socket
 import tempfile
 import time
 from pathlib import Path
@@ -29,8 +34,9 @@ from drill_sim.ros.sim_node import SimNode
 from drill_sim.stepping.simulator import Simulator
 
 
-def _node(mode: str, record: str, config: str, overrides: list[str]) -> SimNode:
-    params = [Parameter("mode", value=mode), Parameter("record", value=record), Parameter("config", value=config)]
+def _node(mode: str, record: str, config: str, overrides: list[str], foxglove_port: int = 0) -> SimNode:
+    params = [Parameter("mode", value=mode), Parameter("record", value=record), Parameter("config", value=config),
+              Parameter("foxglove_port", value=foxglove_port)]
     if overrides:
         params.append(Parameter("set", value=overrides))
     return SimNode(parameter_overrides=params)
@@ -103,6 +109,75 @@ def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> dic
         sim.outputs()
     wall = time.perf_counter() - start
     return {"simulated_s": sim_seconds, "wall_s": wall, "real_time_factor": sim_seconds / wall}
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _fast_wall(sim_seconds: float, config: str, foxglove_port: int) -> float:
+    """Wall time of a ``fast`` node (not recording) over ``sim_seconds``, optionally serving Foxglove."""
+    node = _node("fast", "none", config, [], foxglove_port)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        start = time.perf_counter()
+        while node.now_s() < sim_seconds - 1e-9:
+            node.advance_period()
+            executor.spin_once(timeout_sec=0)
+        return time.perf_counter() - start
+    finally:
+        executor.remove_node(node)
+        node.close()
+        node.destroy_node()
+
+
+def _headless_wall(sim_seconds: float, config: str, live: bool) -> float:
+    """Wall time of ``run_headless`` (no recording) over ``sim_seconds``, optionally serving Foxglove."""
+    from drill_sim import config as cfg
+    from drill_sim.io.live import HeadlessLive
+    from drill_sim.stepping.run import run_headless
+
+    sim = Simulator(cfg.load(config or None))
+    server = HeadlessLive(sim, _free_port()) if live else None
+    return run_headless(sim, sim_seconds, progress=False, live=server).wall_time
+
+
+def bench_live(sim_seconds: float, config: str | None, repeats: int = 3) -> dict:
+    """The live server's cost with nobody connected: fast node and headless run, without/with it."""
+    config = config or str(st.default_config_path() or "")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    walls: dict[str, list[float]] = {"fast": [], "fast_live": [], "headless": [], "headless_live": []}
+    rclpy.init()
+    try:
+        for _ in range(repeats):  # alternating, so a load change on the machine hits both alike
+            walls["fast"].append(_fast_wall(sim_seconds, config, 0))
+            walls["fast_live"].append(_fast_wall(sim_seconds, config, _free_port()))
+            walls["headless"].append(_headless_wall(sim_seconds, config, False))
+            walls["headless_live"].append(_headless_wall(sim_seconds, config, True))
+    finally:
+        rclpy.try_shutdown()
+    best = {key: min(values) for key, values in walls.items()}
+    return {
+        "simulated_s": sim_seconds, "repeats": repeats, "walls_s": walls,
+        "fast_rtf": sim_seconds / best["fast"], "fast_live_rtf": sim_seconds / best["fast_live"],
+        "headless_rtf": sim_seconds / best["headless"], "headless_live_rtf": sim_seconds / best["headless_live"],
+        "fast_live_cost": best["fast_live"] / best["fast"] - 1.0,
+        "headless_live_cost": best["headless_live"] / best["headless"] - 1.0,
+    }
+
+
+def report_live(figures: dict) -> list[str]:
+    f = figures
+    return [
+        f"live server     nobody connected, best of {f['repeats']} alternating runs of {f['simulated_s']:g} s:",
+        f"                fast node RTF {f['fast_rtf']:.2f} without, {f['fast_live_rtf']:.2f} with "
+        f"({100 * f['fast_live_cost']:+.1f} % wall time)",
+        f"                headless run RTF {f['headless_rtf']:.2f} without, {f['headless_live_rtf']:.2f} with "
+        f"({100 * f['headless_live_cost']:+.1f} % wall time)",
+    ]
 
 
 def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict:

@@ -44,6 +44,8 @@ class NodeSettings:
     watchdog_timeout: float  # simulated seconds; 0 = off
     watchdog_action: WatchdogAction
     watchdog_ramp_rate: float  # rad/s²
+    foxglove_port: int = 0  # live Foxglove WebSocket server; 0 = off
+    foxglove_host: str = "127.0.0.1"  # address it binds to
 
 
 def _read_only(description: str, kind: int) -> ParameterDescriptor:
@@ -77,6 +79,10 @@ def declare(node: Node) -> NodeSettings:
         "watchdog.timeout": node.declare_parameter("watchdog.timeout", 0.0, _read_only("s of command silence; 0 off", d)),
         "watchdog.action": node.declare_parameter("watchdog.action", "hold", _read_only("hold | ramp_down", s)),
         "watchdog.ramp_rate": node.declare_parameter("watchdog.ramp_rate", 1.0, _read_only("rad/s² for ramp_down", d)),
+        "foxglove_port": node.declare_parameter("foxglove_port", 0, _read_only(
+            "live Foxglove WebSocket server port; 0: off", ParameterType.PARAMETER_INTEGER)),
+        "foxglove_host": node.declare_parameter("foxglove_host", "127.0.0.1", _read_only(
+            "address the Foxglove server binds to; 127.0.0.1: this machine only", s)),
     }
     value = {k: p.value for k, p in get.items()}
     try:
@@ -90,6 +96,8 @@ def declare(node: Node) -> NodeSettings:
     for key in ("publish_rate", "control_period", "watchdog.timeout", "watchdog.ramp_rate"):
         if not math.isfinite(value[key]) or value[key] < 0:
             raise ConfigError(f"{key}: {value[key]!r} must be a finite number >= 0")
+    if not 0 <= value["foxglove_port"] <= 65535:
+        raise ConfigError(f"foxglove_port: {value['foxglove_port']!r} is not 0 (off) or a port 1..65535")
     record_text = value["record"].strip()
     record = None if record_text.lower() == "none" else Path(record_text) if record_text else default_record_path()
     return NodeSettings(
@@ -102,6 +110,8 @@ def declare(node: Node) -> NodeSettings:
         watchdog_timeout=value["watchdog.timeout"],
         watchdog_action=action,
         watchdog_ramp_rate=value["watchdog.ramp_rate"],
+        foxglove_port=value["foxglove_port"],
+        foxglove_host=value["foxglove_host"].strip() or "127.0.0.1",
     )
 
 

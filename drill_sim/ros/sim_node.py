@@ -26,6 +26,10 @@ included, stamped with the node time at receipt), every published sample, and th
 config on ``drill_sim/config`` at t = 0, after every accepted parameter change and after
 every reset (each message is the whole config then in force).
 
+Live view (parameter ``foxglove_port``, off by default): a Foxglove WebSocket server in the
+node's process (:mod:`drill_sim.ros.live`), so Foxglove shows the rig with no ROS install on
+its side; clients' commands, service calls and parameter updates take the ROS paths.
+
 Stopping: SIGINT and SIGTERM only set a flag (rclpy's own handlers are not installed, so no
 exception can land in the middle of a bag write); the spin loop sees it within 50 ms, the
 bag is closed with its index and ``metadata.yaml``. A second signal aborts at once.
@@ -60,6 +64,7 @@ from drill_sim.io.messages import seconds_to_ns
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
 from drill_sim.ros import diagnostics as diag
+from drill_sim.ros import live
 from drill_sim.ros import settings as st
 from drill_sim.ros.commands import CommandInputs
 from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
@@ -93,6 +98,8 @@ class SimNode(Node):
         self.mode = self.settings.mode
         self._offset = 0.0  # node time = offset + simulated time
         self._custom = conv.custom_messages()
+        # Foxglove without ROS; started before the bag is opened, so a port in use leaves no bag
+        self.live = live.start(self) if self.settings.foxglove_port else None
         self.recorder = self._open_recorder(config)
         self.step_times = StepTimes()
         self.rate = RateMeter(0.0)
@@ -123,7 +130,8 @@ class SimNode(Node):
             f"{self.mode.value} mode, dt {dt * 1e3:g} ms, publishing every {self.publish_period * 1e3:g} ms"
             + (f", control period {self.control_steps * dt * 1e3:g} ms" if self.mode is st.Mode.LOCKSTEP else "")
             + f", {self.sim.model.n_nodes} nodes, recording to "
-            + (str(self.recorder.directory) if self.recorder else "nothing"))
+            + (str(self.recorder.directory) if self.recorder else "nothing")
+            + (f", live view at {self.live.url} (Foxglove WebSocket)" if self.live else ""))
 
     # ------------------------------------------------------------------ set-up
 
@@ -183,6 +191,8 @@ class SimNode(Node):
                                                [(name, serialize_message(msg)) for name, msg in messages.items()])
             else:
                 self.recorder.write_outputs(out)
+        if self.live is not None:
+            self.live.publish(out)
         self.published += 1
         self._awaiting_command = True
 
@@ -282,6 +292,8 @@ class SimNode(Node):
         self._config_pub.publish(conv.string(text))
         if self.recorder is not None:
             self.recorder.write_config(text, self.now_s())
+        if self.live is not None:
+            self.live.publish_config(text, self.now_s())
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         before = self.now_s()
@@ -328,10 +340,13 @@ class SimNode(Node):
         )
         status = diag.status(self.get_fully_qualified_name(), health, LAG_WARN_S)
         self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
-        if self.recorder is not None:  # the bag shows refusals, watchdog trips and solver trouble too
-            self.recorder.write_diagnostics(self.now_s(), status.name, int.from_bytes(status.level, "little")
-                                            if isinstance(status.level, bytes) else int(status.level),
-                                            status.message, {kv.key: kv.value for kv in status.values})
+        if self.recorder is not None or self.live is not None:  # the bag shows refusals, watchdog trips too
+            level = int.from_bytes(status.level, "little") if isinstance(status.level, bytes) else int(status.level)
+            record = (self.now_s(), status.name, level, status.message, {kv.key: kv.value for kv in status.values})
+            if self.recorder is not None:
+                self.recorder.write_diagnostics(*record)
+            if self.live is not None:
+                self.live.publish_diagnostics(*record)
 
     def health_summary(self) -> str:
         p50, p99, pmax = self.step_times.percentiles()
@@ -342,7 +357,9 @@ class SimNode(Node):
                 f"{self.solver_errors} solver errors, {self.inputs.refused} commands refused")
 
     def close(self) -> None:
-        """Close the recording (idempotent); call before destroying the node."""
+        """Close the recording and the live server (idempotent); call before destroying the node."""
+        if self.live is not None:
+            self.live.stop()
         if self.recorder is not None:
             self.recorder.close()
 
