@@ -37,9 +37,9 @@ from __future__ import annotations
 
 import logging
 import math
-import queue
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
@@ -115,7 +115,7 @@ class LiveServer:
         self._context = Context()
         self._server: Any = None
         self._services: list[Service] = []
-        self._queue: queue.SimpleQueue[_Work] = queue.SimpleQueue()
+        self._queue: deque[_Work] = deque()  # append (SDK threads) and popleft (owner) are thread-safe
         self._lock = threading.Lock()
         self._subscribed: dict[int, int] = {}  # channel id -> number of client subscriptions
         self._client_channels: dict[tuple[int, int], str | None] = {}  # (client, channel) -> topic, None: refused
@@ -230,16 +230,14 @@ class LiveServer:
         ``refuse`` (used by :meth:`stop`) answers waiting requests with an error instead.
         """
         done = 0
-        while True:
-            try:
-                work = self._queue.get_nowait()
-            except queue.Empty:
-                return done
+        while self._queue:  # a plain test: this runs once per sample, nearly always with nothing to do
+            work = self._queue.popleft()
             if refuse:
                 work.refuse()
             else:
                 work()
             done += 1
+        return done
 
     def publish(self, out: Outputs) -> None:
         """One sample on every output topic somebody subscribed to (nothing at all if nobody did)."""
@@ -319,7 +317,7 @@ class LiveServer:
                                          f"({len(data)} bytes): {' '.join(str(err).split())}")
             return
         self.commands_received += 1
-        self._queue.put(_Work(lambda: self._apply_command(topic, value)))
+        self._queue.append(_Work(lambda: self._apply_command(topic, value)))
         self._wake()
 
     def _apply_command(self, topic: str, value: float) -> None:
@@ -370,7 +368,7 @@ class LiveServer:
     def _call(self, fn: Callable[[], Any]) -> Any:
         """Run ``fn`` on the owner's thread (at its next :meth:`poll`) and wait for the result."""
         work = _Work(fn, Future())
-        self._queue.put(work)
+        self._queue.append(work)
         self._wake()
         try:
             return work.future.result(timeout=self.request_timeout_s)

@@ -117,67 +117,114 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def _fast_wall(sim_seconds: float, config: str, foxglove_port: int) -> float:
-    """Wall time of a ``fast`` node (not recording) over ``sim_seconds``, optionally serving Foxglove."""
+def _timed(run) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``run()``; CPU time is the whole process's, the SDK's threads included."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    run()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _fast_times(sim_seconds: float, config: str, foxglove_port: int) -> tuple[float, float, float, int]:
+    """(wall, CPU, hook wall, samples) of a ``fast`` node (not recording) over ``sim_seconds``.
+
+    With ``foxglove_port``, the node serves Foxglove and the hook's time (``live.publish``, the
+    only per-sample call the server adds to the node's loop) is summed separately.
+    """
     node = _node("fast", "none", config, [], foxglove_port)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    try:
-        start = time.perf_counter()
+    hook = [0.0]
+    if node.live is not None:
+        publish = node.live.publish
+
+        def timed_publish(out: object) -> None:
+            start = time.perf_counter()
+            publish(out)
+            hook[0] += time.perf_counter() - start
+
+        node.live.publish = timed_publish  # type: ignore[method-assign]
+
+    def run() -> None:
         while node.now_s() < sim_seconds - 1e-9:
             node.advance_period()
             executor.spin_once(timeout_sec=0)
-        return time.perf_counter() - start
+
+    try:
+        return (*_timed(run), hook[0], node.published)
     finally:
         executor.remove_node(node)
         node.close()
         node.destroy_node()
 
 
-def _headless_wall(sim_seconds: float, config: str, live: bool) -> float:
-    """Wall time of ``run_headless`` (no recording) over ``sim_seconds``, optionally serving Foxglove."""
+def _headless_times(sim_seconds: float, config: str, live: bool) -> tuple[float, float, float, int]:
+    """(wall, CPU, hook wall, samples) of ``run_headless`` (no recording) over ``sim_seconds``, optionally serving."""
     from drill_sim import config as cfg
     from drill_sim.io.live import HeadlessLive
     from drill_sim.stepping.run import run_headless
 
     sim = Simulator(cfg.load(config or None))
     server = HeadlessLive(sim, _free_port()) if live else None
-    return run_headless(sim, sim_seconds, progress=False, live=server).wall_time
+    hook = [0.0]
+    if server is not None:
+        write = server.write_outputs
+
+        def timed_write(out: object) -> None:
+            start = time.perf_counter()
+            write(out)  # type: ignore[arg-type]
+            hook[0] += time.perf_counter() - start
+
+        server.write_outputs = timed_write  # type: ignore[method-assign]
+    summary: list = []
+    wall, cpu = _timed(lambda: summary.append(run_headless(sim, sim_seconds, progress=False, live=server)))
+    return wall, cpu, hook[0], summary[0].n_samples
 
 
-def bench_live(sim_seconds: float, config: str | None, repeats: int = 3) -> dict:
-    """The live server's cost with nobody connected: fast node and headless run, without/with it."""
+def bench_live(sim_seconds: float, config: str | None, repeats: int = 5) -> dict:
+    """The live server's cost with nobody connected: fast node and headless run, without/with it.
+
+    Two measures: the time spent in the server's per-sample hook as a share of the run (exact,
+    whatever the machine's load), and the whole run's wall and CPU time without and with the
+    server (best of ``repeats`` alternating runs; on a loaded machine only as good as its noise).
+    """
     config = config or str(st.default_config_path() or "")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    walls: dict[str, list[float]] = {"fast": [], "fast_live": [], "headless": [], "headless_live": []}
+    times: dict[str, list[tuple[float, float, float, int]]] = {"fast": [], "fast_live": [], "headless": [],
+                                                               "headless_live": []}
     rclpy.init()
     try:
-        for _ in range(repeats):  # alternating, so a load change on the machine hits both alike
-            walls["fast"].append(_fast_wall(sim_seconds, config, 0))
-            walls["fast_live"].append(_fast_wall(sim_seconds, config, _free_port()))
-            walls["headless"].append(_headless_wall(sim_seconds, config, False))
-            walls["headless_live"].append(_headless_wall(sim_seconds, config, True))
+        for i in range(repeats):  # alternating (and swapping the order), so load changes hit both alike
+            fast = [("fast", 0), ("fast_live", _free_port())]
+            headless = [("headless", False), ("headless_live", True)]
+            for key, port in fast if i % 2 == 0 else fast[::-1]:
+                times[key].append(_fast_times(sim_seconds, config, port))
+            for key, live in headless if i % 2 == 0 else headless[::-1]:
+                times[key].append(_headless_times(sim_seconds, config, live))
     finally:
         rclpy.try_shutdown()
-    best = {key: min(values) for key, values in walls.items()}
-    return {
-        "simulated_s": sim_seconds, "repeats": repeats, "walls_s": walls,
-        "fast_rtf": sim_seconds / best["fast"], "fast_live_rtf": sim_seconds / best["fast_live"],
-        "headless_rtf": sim_seconds / best["headless"], "headless_live_rtf": sim_seconds / best["headless_live"],
-        "fast_live_cost": best["fast_live"] / best["fast"] - 1.0,
-        "headless_live_cost": best["headless_live"] / best["headless"] - 1.0,
-    }
+    figures: dict = {"simulated_s": sim_seconds, "repeats": repeats, "times_s": times}
+    for case in ("fast", "headless"):
+        without, with_live = times[case], times[f"{case}_live"]
+        wall, wall_live = min(x[0] for x in without), min(x[0] for x in with_live)
+        cpu, cpu_live = min(x[1] for x in without), min(x[1] for x in with_live)
+        hook_share = max(x[2] / x[0] for x in with_live)  # the worst run
+        figures[case] = {"rtf": sim_seconds / wall, "rtf_live": sim_seconds / wall_live,
+                         "wall_cost": wall_live / wall - 1.0, "cpu_cost": cpu_live / cpu - 1.0,
+                         "hook_share": hook_share,
+                         "hook_us_per_sample": 1e6 * min(x[2] / x[3] for x in with_live)}
+    return figures
 
 
 def report_live(figures: dict) -> list[str]:
-    f = figures
-    return [
-        f"live server     nobody connected, best of {f['repeats']} alternating runs of {f['simulated_s']:g} s:",
-        f"                fast node RTF {f['fast_rtf']:.2f} without, {f['fast_live_rtf']:.2f} with "
-        f"({100 * f['fast_live_cost']:+.1f} % wall time)",
-        f"                headless run RTF {f['headless_rtf']:.2f} without, {f['headless_live_rtf']:.2f} with "
-        f"({100 * f['headless_live_cost']:+.1f} % wall time)",
-    ]
+    lines = [f"live server     nobody connected; {figures['repeats']} alternating runs of {figures['simulated_s']:g} s "
+             "each without and with it:"]
+    for case, label in (("fast", "fast node"), ("headless", "headless run")):
+        f = figures[case]
+        lines.append(f"                {label:<12} server hook {f['hook_us_per_sample']:.1f} µs/sample = "
+                     f"{100 * f['hook_share']:.3f} % of the run's wall time (worst run); best runs: RTF "
+                     f"{f['rtf']:.2f} / {f['rtf_live']:.2f}, wall {100 * f['wall_cost']:+.1f} %, "
+                     f"CPU {100 * f['cpu_cost']:+.1f} %")
+    return lines
 
 
 def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict:
