@@ -43,7 +43,7 @@ from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
-from typing import Any
+from typing import Any, Self
 
 import foxglove
 from foxglove import Channel, Context, MessageSchema, Parameter, Schema, Service, ServiceRequest, ServiceSchema
@@ -56,8 +56,16 @@ from drill_sim.stepping.runtime import runtime_keys
 from drill_sim.stepping.simulator import Simulator
 
 from . import topics as t
-from .messages import deserialize, diagnostics_msg, encode_outputs, schema_text, seconds_to_ns, serialize
-from .messages import service_type, string_msg
+from .messages import (
+    deserialize,
+    diagnostics_msg,
+    encode_outputs,
+    schema_text,
+    seconds_to_ns,
+    serialize,
+    service_type,
+    string_msg,
+)
 from .recorder import BagRecorder
 
 DEFAULT_PORT = 8765  # Foxglove's default for a "Foxglove WebSocket" connection
@@ -163,7 +171,7 @@ class LiveServer:
             payload = bytes(request.payload)
             try:
                 return self._call(lambda: handler(payload))
-            except Exception as err:  # the SDK sends the text to the caller as the call's error
+            except Exception as err:  # noqa: BLE001 - any failure is the caller's error text, never the SDK's
                 reason = " ".join(str(err).split()) or type(err).__name__
                 self._refuse(f"service:{name}", f"service call {name} failed: {reason}")
                 raise RuntimeError(reason) from None
@@ -216,8 +224,9 @@ class LiveServer:
             server.stop()
         self.poll(refuse=True)
 
-    def __enter__(self) -> LiveServer:
-        return self.start()
+    def __enter__(self) -> Self:
+        self.start()
+        return self
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
@@ -289,7 +298,8 @@ class LiveServer:
         topic = self._commands.get(channel.topic)
         key = (client.id, channel.id)
         if topic is None:
-            reason = f"not a command topic (commands: {', '.join(sorted(t.qualify(x.name, self.namespace) for x in t.INPUT_TOPICS))})"
+            commands = ", ".join(sorted(t.qualify(x.name, self.namespace) for x in t.INPUT_TOPICS))
+            reason = f"not a command topic (commands: {commands})"
         elif channel.encoding != "cdr":
             reason = f"encoding {channel.encoding!r}; only cdr is accepted"
         elif channel.schema_name not in _ACCEPTED_COMMAND_SCHEMAS:
@@ -312,7 +322,7 @@ class LiveServer:
         shown = t.qualify(topic, self.namespace)
         try:
             value = float(deserialize(bytes(data), t.FLOAT64).data)
-        except Exception as err:  # rosbags raises several kinds for bad CDR; none may stop the server
+        except Exception as err:  # noqa: BLE001 - rosbags raises several kinds for bad CDR; none may stop us
             self._refuse(f"cdr:{topic}", f"refused a client command on {shown}: not a CDR std_msgs/Float64 "
                                          f"({len(data)} bytes): {' '.join(str(err).split())}")
             return
@@ -353,7 +363,7 @@ class LiveServer:
         if updates and self._set_parameters is not None:
             try:
                 self._call(lambda: self._apply_parameters(updates))
-            except Exception as err:
+            except Exception as err:  # noqa: BLE001 - ConfigError, a timeout, a stopping server: all refusals
                 self._refuse("param:update", f"refused a client parameter update: {' '.join(str(err).split())}")
         return self._parameter_list([param.name for param in params])
 
@@ -413,7 +423,7 @@ class _Work:
             return  # the caller gave up waiting (timeout)
         try:
             self.future.set_result(self.fn())
-        except Exception as err:  # handed to the waiting client thread, which reports it
+        except Exception as err:  # noqa: BLE001 - handed to the waiting client thread, which reports it
             self.future.set_exception(err)
 
     def refuse(self) -> None:
@@ -430,7 +440,7 @@ class _Listener(ServerListener):
     def _guard(self, what: str, fn: Callable[[], Any], default: Any = None) -> Any:
         try:
             return fn()
-        except Exception as err:
+        except Exception as err:  # noqa: BLE001 - a bug here must not take the server down
             self._live._refuse(f"internal:{what}", f"{what} failed: {type(err).__name__}: {err}")
             return default
 
@@ -449,7 +459,8 @@ class _Listener(ServerListener):
     def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
         self._guard("client message", lambda: self._live._message_data(client, client_channel_id, data))
 
-    def on_get_parameters(self, client: Client, param_names: list[str], request_id: str | None = None) -> list[Parameter]:
+    def on_get_parameters(self, client: Client, param_names: list[str],
+                          request_id: str | None = None) -> list[Parameter]:
         return self._guard("get parameters", lambda: self._live._get_parameters(param_names), [])
 
     def on_set_parameters(self, client: Client, parameters: list[Parameter],
@@ -473,8 +484,9 @@ class HeadlessLive:
     def __init__(self, sim: Simulator, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, *,
                  recorder: BagRecorder | None = None, warn: Callable[[str], None] | None = None) -> None:
         self._sim, self._recorder = sim, recorder
-        self.server = LiveServer(port, host, on_command=self._command, parameters=lambda: runtime_keys(self._sim.config),
-                                 set_parameters=self._retune, warn=warn).start()
+        self.server = LiveServer(port, host, on_command=self._command,
+                                 parameters=lambda: runtime_keys(self._sim.config), set_parameters=self._retune,
+                                 warn=warn).start()
 
     def _command(self, topic: str, value: float) -> None:
         if self._recorder is not None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -178,7 +178,7 @@ def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     return typestore().deserialize_cdr(data, msgtype)
 
 
-@lru_cache(maxsize=None)
+@cache
 def schema_text(msgtype: str) -> str:
     """The ``ros2msg`` schema of a type: its definition followed by every type it uses.
 
@@ -227,7 +227,7 @@ def _split_srv(text: str, name: str) -> tuple[str, str]:
     return "\n".join(lines[:i]) + "\n", "\n".join(lines[i + 1:]) + "\n"
 
 
-@lru_cache(maxsize=None)
+@cache
 def service_type(name: str) -> ServiceType:
     """Register a service's request and response types in :func:`typestore` (once) and name them.
 

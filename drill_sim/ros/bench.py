@@ -216,8 +216,8 @@ def bench_live(sim_seconds: float, config: str | None, repeats: int = 5) -> dict
 
 
 def report_live(figures: dict) -> list[str]:
-    lines = [f"live server     nobody connected; {figures['repeats']} alternating runs of {figures['simulated_s']:g} s "
-             "each without and with it:"]
+    lines = [(f"live server     nobody connected; {figures['repeats']} alternating runs of "
+              f"{figures['simulated_s']:g} s each without and with it:")]
     for case, label in (("fast", "fast node"), ("headless", "headless run")):
         f = figures[case]
         lines.append(f"                {label:<12} server hook {f['hook_us_per_sample']:.1f} µs/sample = "

@@ -6,6 +6,7 @@ command, parameter and run tests drive a real (short) simulator.
 
 from __future__ import annotations
 
+import json
 import math
 import socket
 import struct
@@ -26,14 +27,22 @@ from drill_sim.io import BagRecorder, read_bag
 from drill_sim.io import live as live_module
 from drill_sim.io import topics as t
 from drill_sim.io.live import HeadlessLive, LiveServer
-from drill_sim.io.messages import deserialize, float64_msg, schema_text, seconds_to_ns, serialize, service_type
-from drill_sim.io.messages import typestore
+from drill_sim.io.messages import (
+    deserialize,
+    float64_msg,
+    schema_text,
+    seconds_to_ns,
+    serialize,
+    service_type,
+    typestore,
+)
 from drill_sim.stepping.run import run_headless
 from drill_sim.stepping.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ("sections.0.length=200", "top_drive.initial_speed_cmd=0")
 CDR_HEADER = b"\x00\x01\x00\x00"  # little-endian CDR encapsulation
+LIVE_TOPICS = [topic for topic in t.ALL_TOPICS if topic.direction is t.Direction.OUTPUT]
 
 
 def float64_cdr(value: float) -> bytes:
@@ -78,8 +87,7 @@ def test_every_published_topic_is_served_with_the_schema_a_bag_carries(client: F
     info = client.server_info
     assert info["capabilities"] == ["time"]  # no callbacks given: nothing a client could publish or call
     assert info["supportedEncodings"] == ["cdr"]
-    published = [topic for topic in t.ALL_TOPICS if topic.direction is t.Direction.OUTPUT]
-    client.until(lambda: len(client.channels) == len(published), "every output topic to be advertised")
+    client.until(lambda: len(client.channels) == len(LIVE_TOPICS), "every output topic to be advertised")
     with BagRecorder(tmp_path / "ref.mcap") as recorder:
         bag_file = recorder.paths.mcap
     with open(bag_file, "rb") as stream:
@@ -87,7 +95,7 @@ def test_every_published_topic_is_served_with_the_schema_a_bag_carries(client: F
     assert summary is not None
     bag_schemas = {summary.schemas[c.schema_id].name: summary.schemas[c.schema_id].data.decode()
                    for c in summary.channels.values()}
-    for topic in published:
+    for topic in LIVE_TOPICS:
         channel = client.channels[topic.qualified]
         assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
         assert channel["schemaName"] == topic.msgtype
@@ -108,7 +116,8 @@ def test_a_subscriber_decodes_drill_state_with_rosbags(server: LiveServer, clien
     assert msg.regime == int(sample.regime) and msg.stuck == sample.stuck
 
 
-def test_nothing_is_serialised_for_topics_nobody_subscribed(server: LiveServer, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_nothing_is_serialised_for_topics_nobody_subscribed(server: LiveServer,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[object] = []
     real = live_module.encode_outputs
     monkeypatch.setattr(live_module, "encode_outputs", lambda out, names=None: calls.append(names) or real(out, names))
@@ -235,7 +244,7 @@ def test_arbitrary_command_payloads_never_hurt_the_server(fuzz_target, payload: 
     live.poll()
     try:
         expected = deserialize(payload, t.FLOAT64).data
-    except Exception:
+    except Exception:  # noqa: BLE001 - whatever rosbags raises, the server must have refused it
         assert got == [] and live.refused == refused + 1
     else:
         assert len(got) == 1 and got[0][0] == "top_drive/torque_cmd"
@@ -365,3 +374,40 @@ def test_a_port_in_use_or_a_bad_host_is_a_one_line_error() -> None:
 
 def test_float64_cdr_is_what_ros_sends() -> None:
     assert float64_cdr(3.0) == CDR_HEADER + struct.pack("<d", 3.0)
+
+
+def _layout_paths(node: object) -> list[str]:
+    """Every message path (``/topic.field[0].sub``) a Foxglove layout refers to."""
+    if isinstance(node, dict):
+        return [p for key, value in node.items() for p in
+                ([value] if key in ("value", "topicPath") and isinstance(value, str) else _layout_paths(value))]
+    if isinstance(node, list):
+        return [p for item in node for p in _layout_paths(item)]
+    return []
+
+
+def _resolve(msgtype: str, fields: str) -> str:
+    """The type a field path ends at, walking the typestore's definitions (KeyError if a field is missing)."""
+    store = typestore()
+    node: tuple = ("name", msgtype)
+    for part in fields.split("."):
+        name, _, index = part.partition("[")
+        assert node[0] == "name", f"{part} of a non-message"
+        entries = dict(store.fielddefs[node[1]][1])
+        kind, detail = entries[name]
+        if index:
+            assert kind.name in ("SEQUENCE", "ARRAY"), f"{name} is not an array"
+            kind, detail = detail[0]
+        node = ("name", detail) if kind.name == "NAME" else ("base", detail[0])
+    return node[1]
+
+
+def test_the_shipped_layout_finds_every_topic_and_field_live(client: FoxgloveClient) -> None:
+    layout = json.loads((ROOT / "layouts" / "foxglove.json").read_text())
+    paths = _layout_paths(layout["configById"])
+    assert len(paths) > 20
+    client.until(lambda: len(client.channels) == len(LIVE_TOPICS), "every output topic")
+    for path in paths:
+        topic, _, fields = path.partition(".")
+        assert topic in client.channels, f"{path}: {topic} is not served"
+        assert _resolve(client.channels[topic]["schemaName"], fields) in ("float64", "uint8", "bool", "string"), path

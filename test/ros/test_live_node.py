@@ -18,10 +18,10 @@ from rosbags.highlevel import AnyReader
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # test/foxglove_client.py
 
-from foxglove_client import FoxgloveClient  # noqa: E402
+from foxglove_client import FoxgloveClient
 
-from drill_sim.io import topics as t  # noqa: E402
-from drill_sim.io.messages import deserialize, float64_msg, serialize, service_type, typestore  # noqa: E402
+from drill_sim.io import topics as t
+from drill_sim.io.messages import deserialize, float64_msg, serialize, service_type, typestore
 
 
 def _free_port() -> int:
