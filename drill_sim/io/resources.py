@@ -36,32 +36,28 @@ def _first_dir(env: str, candidates: list[Path], pattern: str, what: str) -> Pat
     raise BagError(f"cannot find the {what} (tried {tried}); set ${env}")
 
 
+def _interface_dir(kind: str) -> Path:
+    """Where the drill_sim_msgs ``.msg`` or ``.srv`` files (``kind``) are on this install."""
+    return _first_dir(
+        f"DRILL_SIM_{kind.upper()}_DIR",
+        [
+            _PACKAGE_DIR / "_share" / kind,
+            _PACKAGE_DIR.parent / "msg_defs" / kind,
+            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / kind,
+        ],
+        f"*.{kind}",
+        f"drill_sim_msgs .{kind} files",
+    )
+
+
 def msg_dir() -> Path:
     """Directory holding ``DrillState.msg`` and the other drill_sim_msgs definitions."""
-    return _first_dir(
-        "DRILL_SIM_MSG_DIR",
-        [
-            _PACKAGE_DIR / "_share" / "msg",
-            _PACKAGE_DIR.parent / "msg_defs" / "msg",
-            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / "msg",
-        ],
-        "*.msg",
-        "drill_sim_msgs .msg files",
-    )
+    return _interface_dir("msg")
 
 
 def srv_dir() -> Path:
     """Directory holding ``Step.srv`` (the drill_sim_msgs service definitions)."""
-    return _first_dir(
-        "DRILL_SIM_SRV_DIR",
-        [
-            _PACKAGE_DIR / "_share" / "srv",
-            _PACKAGE_DIR.parent / "msg_defs" / "srv",
-            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / "srv",
-        ],
-        "*.srv",
-        "drill_sim_msgs .srv files",
-    )
+    return _interface_dir("srv")
 
 
 def config_dir() -> Path:
