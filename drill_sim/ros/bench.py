@@ -13,14 +13,15 @@ machine's load decides them.
 
 ``--live`` (:func:`bench_live`): what the live Foxglove server costs with nobody connected, in
 ``fast`` mode (not recording) and in a headless run (``drill-sim run``'s loop, not recording):
-each without and with the server, alternating, ``repeats`` times; the best wall time of each
-is compared (the least disturbed run on a shared machine).
+the time spent in the server's per-sample hook, and pairs of whole runs without and with the
+server, alternating, ``repeats`` times (median and range of the paired ratios).
 """
 
 from __future__ import annotations
 
 import os
 import socket
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -183,9 +184,10 @@ def _headless_times(sim_seconds: float, config: str, live: bool) -> tuple[float,
 def bench_live(sim_seconds: float, config: str | None, repeats: int = 5) -> dict:
     """The live server's cost with nobody connected: fast node and headless run, without/with it.
 
-    Two measures: the time spent in the server's per-sample hook as a share of the run (exact,
-    whatever the machine's load), and the whole run's wall and CPU time without and with the
-    server (best of ``repeats`` alternating runs; on a loaded machine only as good as its noise).
+    Two measures: the time spent in the server's per-sample hook as a share of the run (what
+    the server adds to the loop, whatever the machine's load), and the ratio of whole runs'
+    wall and CPU time with and without the server, run in alternating pairs (also catches any
+    cost outside the hook, but on a loaded machine only as good as its scatter).
     """
     config = config or str(st.default_config_path() or "")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -204,26 +206,32 @@ def bench_live(sim_seconds: float, config: str | None, repeats: int = 5) -> dict
         rclpy.try_shutdown()
     figures: dict = {"simulated_s": sim_seconds, "repeats": repeats, "times_s": times}
     for case in ("fast", "headless"):
-        without, with_live = times[case], times[f"{case}_live"]
-        wall, wall_live = min(x[0] for x in without), min(x[0] for x in with_live)
-        cpu, cpu_live = min(x[1] for x in without), min(x[1] for x in with_live)
-        hook_share = max(x[2] / x[0] for x in with_live)  # the worst run
-        figures[case] = {"rtf": sim_seconds / wall, "rtf_live": sim_seconds / wall_live,
-                         "wall_cost": wall_live / wall - 1.0, "cpu_cost": cpu_live / cpu - 1.0,
-                         "hook_share": hook_share,
-                         "hook_us_per_sample": 1e6 * min(x[2] / x[3] for x in with_live)}
+        pairs = list(zip(times[case], times[f"{case}_live"], strict=True))  # run i without, run i with
+        wall = [live[0] / bare[0] for bare, live in pairs]
+        cpu = [live[1] / bare[1] for bare, live in pairs]
+        figures[case] = {
+            "rtf": sim_seconds / statistics.median(x[0] for x in times[case]),
+            "rtf_live": sim_seconds / statistics.median(x[0] for x in times[f"{case}_live"]),
+            "wall_ratio": statistics.median(wall), "wall_ratio_range": (min(wall), max(wall)),
+            "cpu_ratio": statistics.median(cpu), "cpu_ratio_range": (min(cpu), max(cpu)),
+            "hook_share": max(live[2] / live[0] for _, live in pairs),  # the worst run
+            "hook_us_per_sample": 1e6 * statistics.median(live[2] / live[3] for _, live in pairs),
+        }
     return figures
 
 
 def report_live(figures: dict) -> list[str]:
-    lines = [(f"live server     nobody connected; {figures['repeats']} alternating runs of "
-              f"{figures['simulated_s']:g} s each without and with it:")]
+    lines = [(f"live server     nobody connected; {figures['repeats']} pairs of runs of {figures['simulated_s']:g} s, "
+              "without and with it, alternating:")]
     for case, label in (("fast", "fast node"), ("headless", "headless run")):
         f = figures[case]
-        lines.append(f"                {label:<12} server hook {f['hook_us_per_sample']:.1f} µs/sample = "
-                     f"{100 * f['hook_share']:.3f} % of the run's wall time (worst run); best runs: RTF "
-                     f"{f['rtf']:.2f} / {f['rtf_live']:.2f}, wall {100 * f['wall_cost']:+.1f} %, "
-                     f"CPU {100 * f['cpu_cost']:+.1f} %")
+        (w0, w1), (c0, c1) = f["wall_ratio_range"], f["cpu_ratio_range"]
+        lines += [
+            f"                {label:<12} server hook {f['hook_us_per_sample']:.1f} µs/sample, "
+            f"{100 * f['hook_share']:.3f} % of the run's wall time (worst run)",
+            f"                             median RTF {f['rtf']:.2f} without, {f['rtf_live']:.2f} with; with/without "
+            f"wall {f['wall_ratio']:.3f} ({w0:.2f}-{w1:.2f}), CPU {f['cpu_ratio']:.3f} ({c0:.2f}-{c1:.2f})",
+        ]
     return lines
 
 
