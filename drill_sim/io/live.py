@@ -326,7 +326,8 @@ class LiveServer:
             self._refuse(f"cdr:{topic}", f"refused a client command on {shown}: not a CDR std_msgs/Float64 "
                                          f"({len(data)} bytes): {' '.join(str(err).split())}")
             return
-        self.commands_received += 1
+        with self._lock:
+            self.commands_received += 1
         self._queue.append(_Work(lambda: self._apply_command(topic, value)))
         self._wake()
 
@@ -389,14 +390,15 @@ class LiveServer:
 
     def _refuse(self, kind: str, text: str) -> None:
         """Count, log (at most every WARN_INTERVAL_S per kind) and tell the clients."""
-        self.refused += 1
-        self.last_refusal = text
-        now = time.monotonic()
-        if now - self._last_warn.get(kind, -math.inf) < WARN_INTERVAL_S:
-            self._suppressed[kind] = self._suppressed.get(kind, 0) + 1
-            return
-        self._last_warn[kind] = now
-        extra = self._suppressed.pop(kind, 0)
+        with self._lock:  # SDK threads and the owner's thread refuse concurrently
+            self.refused += 1
+            self.last_refusal = text
+            now = time.monotonic()
+            if now - self._last_warn.get(kind, -math.inf) < WARN_INTERVAL_S:
+                self._suppressed[kind] = self._suppressed.get(kind, 0) + 1
+                return
+            self._last_warn[kind] = now
+            extra = self._suppressed.pop(kind, 0)
         message = f"live server: {text}" + (f" ({extra} more like it suppressed)" if extra else "")
         self._warn(message)
         server = self._server
