@@ -34,6 +34,10 @@ class InstallError(DrillSimError):
     """A data file the install should ship (.msg definitions, stock configs) is not where it looks."""
 
 
+class LiveServerError(DrillSimError):
+    """The live Foxglove server cannot start (address in use, a host that cannot be bound)."""
+
+
 class SolverError(DrillSimError):
     """A time step failed; carries time, iterations, residual and the physical cause if one was found."""
 

@@ -4,6 +4,7 @@
 | --- | --- |
 | :mod:`.sim_node` | :class:`SimNode` (``sim_node``): a :class:`~drill_sim.stepping.simulator.Simulator` on topics, services and parameters |
 | :mod:`.settings`, :mod:`.runtime_params`, :mod:`.commands` | the node's start-time parameters, its run-time rig parameters, its command inputs |
+| :mod:`.live` | the node's live Foxglove server (``foxglove_port``): client requests onto the node's ROS paths |
 | :mod:`.conversions`, :mod:`.diagnostics` | Outputs -> rclpy messages; the ``diagnostics`` status |
 | :mod:`.controller_node` | :class:`ControllerNode`: a :mod:`drill_sim.controllers` controller as a node |
 | :mod:`.cil` | ``drill-sim cil``: sim_node and a controller in the loop (scenario and scores: :mod:`drill_sim.cil`) |

@@ -69,6 +69,8 @@ class Health:
     recent_late_steps: int = 0  # within RECENT_S (what the level reflects)
     recent_refused: int = 0
     recent_lost: int = 0
+    live_view: str = "off"  # the live Foxglove server's URL (foxglove_port), or off
+    live_refused: int = 0  # client input the live server refused before it became a command (bad CDR, channel)
 
 
 def status(name: str, h: Health, lag_warn_s: float) -> DiagnosticStatus:
@@ -119,6 +121,8 @@ def status(name: str, h: Health, lag_warn_s: float) -> DiagnosticStatus:
         "watchdog": h.watchdog,
         "recording": h.recording,
         "recording_error": h.recording_error,
+        "live_view": h.live_view,
+        "live_refused": str(h.live_refused),
     }
     return DiagnosticStatus(level=level, name=f"{name}: simulator", message=message, hardware_id="drill_sim",
                             values=[KeyValue(key=k, value=v) for k, v in values.items()])
