@@ -381,15 +381,15 @@ class LiveServer:
 
     def _call(self, fn: Callable[[], Any]) -> Any:
         """Run ``fn`` on the owner's thread (at its next :meth:`poll`) and wait for the result."""
-        work = _Work(fn, Future())
-        self._queue.append(work)
+        future: Future[Any] = Future()
+        self._queue.append(_Work(fn, future))
         self._wake()
         try:
-            return work.future.result(timeout=self.request_timeout_s)
+            return future.result(timeout=self.request_timeout_s)
         except FutureTimeout:
-            if work.future.cancel():  # not started: it will not run later behind the caller's back
+            if future.cancel():  # not started: it will not run later behind the caller's back
                 raise TimeoutError(f"the simulator did not answer within {self.request_timeout_s:g} s") from None
-            return work.future.result()  # started just now: its answer is on the way
+            return future.result()  # started just now: its answer is on the way
 
     def _refuse(self, kind: str, text: str) -> None:
         """Count, log (at most every WARN_INTERVAL_S per kind) and tell the clients."""
@@ -417,7 +417,7 @@ def _wire(value: Any) -> Any:
 class _Work:
     """A queued request: ``fn`` run in :meth:`LiveServer.poll`; its result or error goes to ``future``."""
 
-    def __init__(self, fn: Callable[[], Any], future: Future | None = None) -> None:
+    def __init__(self, fn: Callable[[], Any], future: Future[Any] | None = None) -> None:
         self.fn, self.future = fn, future
 
     def __call__(self) -> None:

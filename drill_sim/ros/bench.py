@@ -172,9 +172,9 @@ def _headless_times(sim_seconds: float, config: str, live: bool) -> tuple[float,
     if sink is not None:
         write = sink.write
 
-        def timed_write(out: Outputs) -> None:
+        def timed_write(outputs: Outputs) -> None:
             start = time.perf_counter()
-            write(out)
+            write(outputs)
             hook[0] += time.perf_counter() - start
 
         sink.write = timed_write  # type: ignore[method-assign]

@@ -35,13 +35,21 @@ def start(node: SimNode) -> LiveServer:
     """Start the node's live server on ``foxglove_host:foxglove_port``; raises LiveServerError."""
     settings = node.settings
     name = node.get_fully_qualified_name()
-    guard = node.create_guard_condition(lambda: server.poll())
+    logger = node.get_logger()
+
+    def run_requests() -> None:  # on the executor's thread, woken by the guard condition
+        server.poll()
+
+    def warn(text: str) -> None:
+        logger.warning(text)
+
+    guard = node.create_guard_condition(run_requests)
     server = LiveServer(
         settings.foxglove_port, settings.foxglove_host, namespace=node.get_namespace(), name=name,
         on_command=lambda topic, value: node.inputs.receive(topic, value),  # inputs are made after start
         parameters=lambda: runtime_keys(node.sim.config),
         set_parameters=lambda updates: _set_parameters(node, updates),
-        parameter_prefix=f"{name}.", wake=guard.trigger, warn=node.get_logger().warning,
+        parameter_prefix=f"{name}.", wake=guard.trigger, warn=warn,
     )
     server.add_service(f"{name}/reset", "std_srvs/srv/Trigger",
                        lambda request: serialize_message(node._on_reset(Trigger.Request(), Trigger.Response())))

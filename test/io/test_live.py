@@ -36,6 +36,7 @@ from drill_sim.io.messages import (
     service_type,
     typestore,
 )
+from drill_sim.outputs import Outputs
 from drill_sim.stepping.run import run_headless
 from drill_sim.stepping.simulator import Simulator
 
@@ -287,6 +288,21 @@ def test_field_parameters_get_set_and_refuse(headless: tuple[LiveSink, Simulator
     assert len(configs) == 2 and "friction: 0.5" in configs.value[1]  # the start, then the accepted change
 
 
+@pytest.mark.parametrize(("value", "kind"), [(True, "bool"), ([1.0, 2.0], "list"), ({"a": 1.0}, "dict")])
+def test_a_parameter_value_that_is_not_one_number_is_refused(headless: tuple[LiveSink, Simulator],
+                                                              warnings: list[str], value: object, kind: str) -> None:
+    live, sim = headless
+    before = sim.config.bit.rgd.friction
+    client = FoxgloveClient(live.server.url)
+    try:  # refused on the SDK's thread, before anything is queued for the run: answered without a poll
+        answer = client.set_parameters({"bit.rgd.friction": value})
+    finally:
+        client.close()
+    assert answer == {"bit.rgd.friction": before} and sim.config.bit.rgd.friction == before
+    assert live.server.refused == 1
+    assert f"bit.rgd.friction: a {kind} value is not accepted (expected one number)" in "\n".join(warnings)
+
+
 def test_services_run_on_the_owners_thread_and_report_errors(warnings: list[str]) -> None:
     trigger = service_type("std_srvs/srv/Trigger")
     step = service_type("drill_sim_msgs/srv/Step")
@@ -339,16 +355,35 @@ def test_services_run_on_the_owners_thread_and_report_errors(warnings: list[str]
         live.stop()
 
 
+class _LetTheClientCatchUp(LiveSink):
+    """Closes only once ``client`` has every sample written (a stopping server drops what it has not sent)."""
+
+    def __init__(self, sim: Simulator, inner: BagSink, client: list[FoxgloveClient]) -> None:
+        super().__init__(sim, 0, inner=inner)
+        self.client, self.written = client, 0
+
+    def write(self, outputs: Outputs) -> None:
+        super().write(outputs)
+        self.written += 1
+
+    def close(self) -> None:
+        c = self.client[0]
+        c.until(lambda: len(c.received("/drill/state")) == self.written, "every sample before the run closes")
+        super().close()
+
+
 def test_a_headless_run_streams_every_sample(config: Config, tmp_path: Path) -> None:
     sim = Simulator(config)
-    live = LiveSink(sim, 0, inner=BagSink(BagRecorder(tmp_path / "run.mcap")))
+    clients: list[FoxgloveClient] = []
+    live = _LetTheClientCatchUp(sim, BagSink(BagRecorder(tmp_path / "run.mcap")), clients)
     client = FoxgloveClient(live.server.url)
+    clients.append(client)
     try:
         client.subscribe("/drill/state")
         client.subscribe("/drill_sim/config")
         client.until(lambda: live.server.clients_subscribed, "the subscriptions")
         result = run_headless(sim, 0.5, sink=live, progress=False)
-        client.until(lambda: len(client.received("/drill/state")) == len(result.samples), "every sample")
+        assert live.written == len(result.samples) == len(client.received("/drill/state"))
         stamps = [stamp for stamp, _ in client.received("/drill/state")]
         assert stamps == [seconds_to_ns(x) for x in result.samples.time]
         wob = [deserialize(payload, t.DRILL_STATE).wob for _, payload in client.received("/drill/state")]

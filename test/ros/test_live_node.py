@@ -111,4 +111,5 @@ def test_port_in_use_stops_the_node_with_one_line_and_no_bag(start_node) -> None
         assert node.proc.wait(60) == 2, node.log()
     assert f"cannot start the live Foxglove server on 127.0.0.1:{port}" in node.log()
     assert "Traceback" not in node.log()
-    assert not node.bag.exists()
+    # refused before the bag was opened: at most the empty directory of the start's recording-path check
+    assert not node.bag.exists() or not any(node.bag.iterdir())

@@ -72,6 +72,8 @@ def _wait_diagnostics(ctl: Controller, done, timeout: float, what: str) -> dict[
     ({"top_drive.max_torque": "[1, 2]"}, None, "top_drive.max_torque: a list value is not accepted"),
     ({"top_drive.max_torque": "true"}, None, "top_drive.max_torque: True is a boolean"),
     ({"record": "/proc/x/run.mcap"}, None, "cannot record to /proc/x/run/run.mcap"),
+    ({"foxglove_port": "70000"}, None, "foxglove_port: 70000 is not 0 (off) or a port 1..65535"),
+    ({"foxglove_port": "true"}, None, "foxglove_port: True is not a whole number"),
     ({}, ["solver.time_step=1e-9"], "solver.time_step: 1e-09 s is below"),
 ])
 def test_bad_start_parameters_are_one_line_and_exit_2(tmp_path, domain, params, overrides, needle) -> None:
