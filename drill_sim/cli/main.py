@@ -316,6 +316,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = run_headless(sim, args.duration, schedule, sink if live is None else live, progress=args.progress)
     except SolverError as err:
         raise _WithRecording(err, sink.directory) from None
+    finally:
+        if live is not None:  # the run closes its sink, but not if it refused the schedule before starting
+            live.close()
     if live is not None:
         server = live.server
         print(f"live: {server.commands_received} client commands, {server.refused} client inputs refused"

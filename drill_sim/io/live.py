@@ -532,6 +532,7 @@ class LiveSink:
         self.server.publish(outputs)
 
     def close(self) -> None:
+        """Stop serving and close ``inner`` (idempotent)."""
         try:
             self.server.stop()
         finally:

@@ -113,6 +113,7 @@ class SimNode(Node):
         self.mode = self.settings.mode
         self._offset = 0.0  # node time = offset + simulated time
         # Foxglove without ROS; started before the bag is opened, so a port in use leaves no bag
+        # (at most the empty directory of the recording-path check above)
         self.live = live.start(self) if self.settings.foxglove_port else None
         try:
             self._open_recorder(config)

@@ -265,3 +265,21 @@ def test_bad_live_port_and_a_port_in_use(tmp_path: Path, capsys) -> None:
             _error(capsys, "run", *SHORT, "--live", str(port), "--out", str(tmp_path / "x.mcap"), "--no-progress"),
             f"cannot start the live Foxglove server on 127.0.0.1:{port}", "Address already in use")
     assert not list(tmp_path.rglob("*.mcap"))  # refused before the bag was opened
+
+
+def test_a_schedule_the_run_refuses_also_stops_the_live_server(tmp_path: Path, capsys) -> None:
+    import socket
+
+    schedule = tmp_path / "s.yaml"
+    schedule.write_text("commands:\n  - {time: 0, hook_load: 4000000}\n")  # within the rating, beyond this string's weight
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = _error(capsys, "run", *SHORT, "--schedule", str(schedule), "--live", str(port), "--out",
+                  str(tmp_path / "x.mcap"), "--no-progress")
+    assert proc.returncode == 2
+    served, error = proc.stderr.splitlines()  # where it served, then why the run did not start
+    assert served == f"live: Foxglove WebSocket at ws://localhost:{port}"
+    assert error.startswith("drill-sim: error: ") and "commands[0].hook_load" in error and "above" in error
+    with socket.socket() as again:  # the port is free: the server was stopped, not left serving
+        again.bind(("127.0.0.1", port))
