@@ -91,6 +91,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port in 0..65535")
+    return value
+
+
 def _config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="rig configuration YAML (default: built-in defaults)")
     parser.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
@@ -110,6 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="recording path (default runs/<config-stem>-<UTC timestamp>.mcap)")
     run.add_argument("--overwrite", action="store_true", help="replace an existing recording at --out")
     run.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    run.add_argument("--live", nargs="?", type=_port, const=8765, default=0, metavar="PORT",
+                     help="also serve the run to Foxglove (connection \"Foxglove WebSocket\", ws://localhost:PORT; "
+                          "default port 8765; 0: off)")
+    run.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                     help="address the live server binds to (default 127.0.0.1: this machine only)")
     run.set_defaults(handler=_cmd_run)
 
     sweep = sub.add_parser("sweep", help="many runs on Dask (a local cluster or --scheduler) into one table; resumable")
@@ -152,6 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
     bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",
                        help="simulated seconds of the fast-mode and headless comparison (default 20)")
+    bench.add_argument("--live", action="store_true",
+                       help="also the live Foxglove server's cost with nobody connected (fast node, headless run)")
+    bench.add_argument("--live-seconds", type=_positive_seconds, default=10.0, metavar="S",
+                       help="simulated seconds of each run of the --live comparison (default 10)")
     bench.add_argument("--soak", type=_number("number of minutes"), metavar="MINUTES",
                        help="instead: a fast sim_node under random valid command streams for MINUTES; RSS, errors, "
                             "lost commands and the bag read back are reported")
@@ -286,10 +305,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
     recorder.preflight(hint="; pass --overwrite or another --out")  # an unwritable --out fails before the run
     sink = BagSink(recorder)
     sim = Simulator(config)
+    live = None
+    if args.live:  # binds now: a port in use fails before the bag is opened
+        from drill_sim.io.live import LiveSink
+
+        live = LiveSink(sim, args.live, args.live_host, inner=sink,
+                        warn=lambda text: print(f"{PROG}: warning: {text}", file=sys.stderr))
+        print(f"live: Foxglove WebSocket at {live.server.url}", file=sys.stderr)
     try:
-        result = run_headless(sim, args.duration, schedule, sink, progress=args.progress)
+        result = run_headless(sim, args.duration, schedule, sink if live is None else live, progress=args.progress)
     except SolverError as err:
         raise _WithRecording(err, sink.directory) from None
+    finally:
+        if live is not None:  # the run closes its sink, but not if it refused the schedule before starting
+            live.close()
+    if live is not None:
+        server = live.server
+        print(f"live: {server.commands_received} client commands, {server.refused} client inputs refused"
+              + (f" (last: {server.last_refusal})" if server.refused else ""), file=sys.stderr)
     print(format_summary(result, config.output.stick_speed, sink.directory))
     return 128 + result.stop_signal if result.stop_signal is not None else 0
 
@@ -592,7 +625,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             Path(args.json).write_text(json.dumps(figures, indent=2))
         return 0
     figures = bench.run(args.config, args.seconds, tuple(args.elements),
-                        args.realtime_seconds if args.node else None, args.fast_seconds)
+                        args.realtime_seconds if args.node else None, args.fast_seconds,
+                        args.live_seconds if args.live else None)
     print(bench.report(figures))
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))

@@ -6,11 +6,12 @@
 | :mod:`.messages` | the rosbags typestore (stock types + ``msg_defs/msg``); :class:`~drill_sim.outputs.Outputs` -> messages |
 | :mod:`.recorder` | :class:`BagRecorder`: crash-safe MCAP writing |
 | :mod:`.sink` | :class:`BagSink`: a headless run's :class:`~drill_sim.stepping.run.Sink` onto a recorder |
+| :mod:`.live` | :class:`LiveServer`: the live Foxglove WebSocket server; :class:`LiveSink`: a headless run served by it |
 | :mod:`.reader` | :func:`read_bag`: a bag as numpy arrays per topic |
 | :mod:`.recover` | :func:`recover`: repair of a recording cut short |
 | :mod:`.bagmeta`, :mod:`.resources`, :mod:`.errors` | rosbag2 layout and ``metadata.yaml``; shipped data files; :class:`BagError` |
 
-Pure Python on rosbags + mcap: nothing here imports ROS, so recording works without a ROS
+Pure Python on rosbags + mcap (and foxglove-sdk for the live server): nothing here imports ROS, so recording works without a ROS
 install and the ROS node reuses the same topic names and types. Attributes load on first use.
 """
 
@@ -23,6 +24,7 @@ from drill_sim._lazy import lazy_exports
 if TYPE_CHECKING:
     from .bagmeta import BagPaths, bag_paths
     from .errors import BagError
+    from .live import LiveServer, LiveSink
     from .messages import outputs_to_messages, typestore
     from .reader import TopicSeries, read_bag, read_config, resolve_bag
     from .recorder import BagRecorder
@@ -38,6 +40,8 @@ __all__ = [
     "BagPaths",
     "BagRecorder",
     "BagSink",
+    "LiveServer",
+    "LiveSink",
     "RecoveryResult",
     "Topic",
     "TopicSeries",
@@ -58,6 +62,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "BagPaths": ".bagmeta",
     "BagRecorder": ".recorder",
     "BagSink": ".sink",
+    "LiveServer": ".live",
+    "LiveSink": ".live",
     "RecoveryResult": ".recover",
     "Topic": ".topics",
     "TopicSeries": ".reader",

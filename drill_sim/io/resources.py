@@ -3,12 +3,12 @@
 The .msg files live once, in ``msg_defs/msg`` of the source tree (the ``drill_sim_msgs``
 interface package). Depending on how drill_sim was installed they are found at one of:
 
-1. ``$DRILL_SIM_MSG_DIR`` / ``$DRILL_SIM_CONFIG_DIR`` (explicit override);
-2. package data ``drill_sim/_share/{msg,config}`` (wheel or colcon install: ``setup.py``'s
+1. ``$DRILL_SIM_MSG_DIR`` / ``$DRILL_SIM_SRV_DIR`` / ``$DRILL_SIM_CONFIG_DIR`` (explicit override);
+2. package data ``drill_sim/_share/{msg,srv,config}`` (wheel or colcon install: ``setup.py``'s
    ``build_py`` copies them there);
-3. ``<checkout>/msg_defs/msg`` and ``<checkout>/config`` beside the package (source tree,
-   ``pip install -e``);
-4. ``<sys.prefix>/share/drill_sim/{msg_defs/msg,config}`` (ament ``data_files``).
+3. ``<checkout>/msg_defs/{msg,srv}`` and ``<checkout>/config`` beside the package (source
+   tree, ``pip install -e``);
+4. ``<sys.prefix>/share/drill_sim/{msg_defs/msg,msg_defs/srv,config}`` (ament ``data_files``).
 """
 
 from __future__ import annotations
@@ -36,18 +36,28 @@ def _first_dir(env: str, candidates: list[Path], pattern: str, what: str) -> Pat
     raise InstallError(f"cannot find the {what} (tried {tried}); set ${env}")
 
 
+def _interface_dir(kind: str) -> Path:
+    """Where the drill_sim_msgs ``.msg`` or ``.srv`` files (``kind``) are on this install."""
+    return _first_dir(
+        f"DRILL_SIM_{kind.upper()}_DIR",
+        [
+            _PACKAGE_DIR / "_share" / kind,
+            _PACKAGE_DIR.parent / "msg_defs" / kind,
+            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / kind,
+        ],
+        f"*.{kind}",
+        f"drill_sim_msgs .{kind} files",
+    )
+
+
 def msg_dir() -> Path:
     """Directory holding ``DrillState.msg`` and the other drill_sim_msgs definitions."""
-    return _first_dir(
-        "DRILL_SIM_MSG_DIR",
-        [
-            _PACKAGE_DIR / "_share" / "msg",
-            _PACKAGE_DIR.parent / "msg_defs" / "msg",
-            Path(sys.prefix) / "share" / "drill_sim" / "msg_defs" / "msg",
-        ],
-        "*.msg",
-        "drill_sim_msgs .msg files",
-    )
+    return _interface_dir("msg")
+
+
+def srv_dir() -> Path:
+    """Directory holding ``Step.srv`` (the drill_sim_msgs service definitions)."""
+    return _interface_dir("srv")
 
 
 def config_dir() -> Path:

@@ -45,6 +45,10 @@ class BagSink:
     def command(self, channel: str, time: float, value: float) -> None:
         self.recorder.write_command(COMMAND_TOPICS[channel], time, value)
 
+    def config_changed(self, config: Config, time: float) -> None:
+        """The config changed mid-run (a live client's parameter update): the whole of it again."""
+        self.recorder.write_config(dump(config), time)
+
     def write(self, outputs: Outputs) -> None:
         self.recorder.write_outputs(outputs)
         if self.recorder.failure is not None:  # a headless run exists to be recorded: stop it (the bag is kept)

@@ -48,11 +48,14 @@ class NodeSettings:
     watchdog_timeout: float  # simulated seconds; 0 = off
     watchdog_action: WatchdogAction
     watchdog_ramp_rate: float  # rad/s²
+    foxglove_port: int = 0  # live Foxglove WebSocket server; 0 = off
+    foxglove_host: str = "127.0.0.1"  # address it binds to (DEFAULT_FOXGLOVE_HOST)
 
 
 RATE_RANGE = (0.01, 10_000.0)  # Hz: publish_rate (0 = output.rate)
 PERIOD_RANGE = (1e-5, 10.0)  # s: control_period (0 = one publish period)
 WATCHDOG_MAX_S = 3600.0  # s: watchdog.timeout
+DEFAULT_FOXGLOVE_HOST = "127.0.0.1"  # this machine only; another address is an explicit choice
 
 
 def _read_only(description: str) -> ParameterDescriptor:
@@ -71,6 +74,14 @@ def _number(key: str, value: Any) -> float:
 def _text(key: str, value: Any) -> str:
     if not isinstance(value, str):
         raise ConfigError(f"{key}: {value!r} is not a string")
+    return value
+
+
+def _port(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key}: {value!r} is not a whole number (0: off, or a port 1..65535)")
+    if not 0 <= value <= 65535:
+        raise ConfigError(f"{key}: {value!r} is not 0 (off) or a port 1..65535")
     return value
 
 
@@ -107,6 +118,10 @@ def declare(node: Node) -> NodeSettings:
         "watchdog.timeout": node.declare_parameter("watchdog.timeout", 0.0, _read_only("s of command silence; 0 off")),
         "watchdog.action": node.declare_parameter("watchdog.action", "hold", _read_only("hold | ramp_down")),
         "watchdog.ramp_rate": node.declare_parameter("watchdog.ramp_rate", 1.0, _read_only("rad/s² for ramp_down")),
+        "foxglove_port": node.declare_parameter("foxglove_port", 0, _read_only(
+            "live Foxglove WebSocket server port; 0: off")),
+        "foxglove_host": node.declare_parameter("foxglove_host", DEFAULT_FOXGLOVE_HOST, _read_only(
+            "address the Foxglove server binds to; 127.0.0.1: this machine only")),
     }
     value = {k: p.value for k, p in get.items()}
     for key in ("config", "mode", "record", "watchdog.action"):
@@ -128,6 +143,8 @@ def declare(node: Node) -> NodeSettings:
     _within("publish_rate", value["publish_rate"], *RATE_RANGE, "Hz", "output.rate")
     _within("control_period", value["control_period"], *PERIOD_RANGE, "s", "one publish period")
     _within("watchdog.timeout", value["watchdog.timeout"], 1e-6, WATCHDOG_MAX_S, "s", "off")
+    foxglove_port = _port("foxglove_port", value["foxglove_port"])
+    foxglove_host = _text("foxglove_host", value["foxglove_host"]).strip() or DEFAULT_FOXGLOVE_HOST
     record_text = value["record"].strip()
     record = None if record_text.lower() == "none" else Path(record_text) if record_text else default_record_path()
     return NodeSettings(
@@ -140,6 +157,8 @@ def declare(node: Node) -> NodeSettings:
         watchdog_timeout=value["watchdog.timeout"],
         watchdog_action=action,
         watchdog_ramp_rate=value["watchdog.ramp_rate"],
+        foxglove_port=foxglove_port,
+        foxglove_host=foxglove_host,
     )
 
 

@@ -31,6 +31,10 @@ simulator is built (an unwritable one stops the node at start with one line). If
 later (disk full) the node logs one error line, diagnostics go to ERROR with the reason, the
 bag is left readable up to its last flushed chunk, and the rig keeps running unrecorded.
 
+Live view (parameter ``foxglove_port``, off by default): a Foxglove WebSocket server in the
+node's process (:mod:`drill_sim.ros.live`), so Foxglove shows the rig with no ROS install on
+its side; clients' commands, service calls and parameter updates take the ROS paths.
+
 Stopping: SIGINT and SIGTERM only set a flag (rclpy's own handlers are not installed, so no
 exception can land in the middle of a bag write); the spin loop sees it within 50 ms, the
 bag is closed with its index and ``metadata.yaml``. A second signal aborts at once. Physics
@@ -70,6 +74,7 @@ from drill_sim.io.messages import seconds_to_ns
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
 from drill_sim.ros import diagnostics as diag
+from drill_sim.ros import live
 from drill_sim.ros import settings as st
 from drill_sim.ros.commands import CommandInputs
 from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
@@ -107,7 +112,15 @@ class SimNode(Node):
         self.control_steps = max(1, int(round(control / dt)))
         self.mode = self.settings.mode
         self._offset = 0.0  # node time = offset + simulated time
-        self._open_recorder(config)
+        # Foxglove without ROS; started before the bag is opened, so a port in use leaves no bag
+        # (at most the empty directory of the recording-path check above)
+        self.live = live.start(self) if self.settings.foxglove_port else None
+        try:
+            self._open_recorder(config)
+        except BaseException:
+            if self.live is not None:  # the node will not exist to close it
+                self.live.stop()
+            raise
         self.step_times = StepTimes()
         self.rate = RateMeter(0.0)
         self.realtime: RealtimeClock | None = None
@@ -135,7 +148,8 @@ class SimNode(Node):
             f"{self.mode.value} mode, dt {dt * 1e3:g} ms, publishing every {self.publish_period * 1e3:g} ms"
             + (f", control period {self.control_steps * dt * 1e3:g} ms" if self.mode is st.Mode.LOCKSTEP else "")
             + f", {self.sim.model.n_nodes} nodes, recording to "
-            + (str(self.recorder.directory) if self.recorder else "nothing"))
+            + (str(self.recorder.directory) if self.recorder else "nothing")
+            + (f", live view at {self.live.url} (Foxglove WebSocket)" if self.live else ""))
 
     # ------------------------------------------------------------------ set-up
 
@@ -195,6 +209,8 @@ class SimNode(Node):
         if record and self.recorder is not None:  # what was published, serialised once in C
             self.recorder.write_serialized(seconds_to_ns(out.time),
                                            [(name, serialize_message(msg)) for name, msg in messages.items()])
+        if self.live is not None:  # nobody connected: one test, nothing serialised
+            self.live.publish(out)
         self.published += 1
         self._awaiting_command = True
 
@@ -326,6 +342,8 @@ class SimNode(Node):
         self._config_pub.publish(conv.string(text))
         if self.recorder is not None:
             self.recorder.write_config(text, self.now_s())
+        if self.live is not None:
+            self.live.publish_config(text, self.now_s())
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         before = self.now_s()
@@ -385,13 +403,19 @@ class SimNode(Node):
             recent_late_steps=self._recent["late"].update(rt.late_steps if rt else 0),
             recent_refused=self._recent["refused"].update(self.inputs.refused),
             recent_lost=self._recent["lost"].update(self.inputs.lost + self.inputs.lost_dds),
+            live_view=self.live.url if self.live is not None else "off",
+            live_refused=self.live.refused if self.live is not None else 0,
         )
         status = diag.status(self.get_fully_qualified_name(), health, LAG_WARN_S)
         self._diag_pub.publish(diag.array(self.get_clock().now().to_msg(), status))
-        if self.recorder is not None and not self.recorder.failure:  # the bag shows refusals, trips, solver trouble
-            self.recorder.write_diagnostics(self.now_s(), status.name, int.from_bytes(status.level, "little")
-                                            if isinstance(status.level, bytes) else int(status.level),
-                                            status.message, {kv.key: kv.value for kv in status.values})
+        if (self.recorder is not None and not self.recorder.failure) or self.live is not None:
+            # the bag and the live view show refusals, watchdog trips and solver trouble too
+            level = int.from_bytes(status.level, "little") if isinstance(status.level, bytes) else int(status.level)
+            record = (self.now_s(), status.name, level, status.message, {kv.key: kv.value for kv in status.values})
+            if self.recorder is not None and not self.recorder.failure:
+                self.recorder.write_diagnostics(*record)
+            if self.live is not None:
+                self.live.publish_diagnostics(*record)
 
     def health_summary(self) -> str:
         p50, p99, pmax = self.step_times.percentiles()
@@ -403,7 +427,9 @@ class SimNode(Node):
                 f"{self.inputs.lost + self.inputs.lost_dds} lost")
 
     def close(self) -> None:
-        """Close the recording (idempotent); call before destroying the node."""
+        """Close the recording and the live server (idempotent); call before destroying the node."""
+        if self.live is not None:
+            self.live.stop()
         if self.recorder is not None:
             self.recorder.close()
 

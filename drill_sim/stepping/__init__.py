@@ -4,6 +4,7 @@
 | --- | --- |
 | :mod:`.simulator` | :class:`Simulator`: HHT-α steps of the physics model, commands in, :class:`~drill_sim.outputs.Outputs` out |
 | :mod:`.schedule` | :class:`Schedule`: setpoints against simulated time (YAML/CSV) |
+| :mod:`.runtime` | :func:`runtime_keys`: the rig parameters that may change mid-run, with their values |
 | :mod:`.run` | :func:`run_headless` and the :class:`Sink` it writes through; :class:`RunResult`, :class:`Samples` |
 | :mod:`.watchdog` | :class:`Watchdog`: what the rig does when its controller goes silent |
 | :mod:`.timing` | wall-clock pacing and its figures: :class:`RealtimeClock`, :class:`StepTimes`, :class:`RateMeter` |
@@ -19,6 +20,7 @@ from drill_sim._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .run import RunResult, Samples, Sink, run_headless
+    from .runtime import runtime_keys
     from .schedule import Schedule, Setpoint
     from .simulator import RUNTIME_KEYS, Simulator
     from .timing import RateMeter, RealtimeClock, StepTimes
@@ -38,6 +40,7 @@ __all__ = [
     "Watchdog",
     "WatchdogAction",
     "run_headless",
+    "runtime_keys",
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
@@ -54,4 +57,5 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "Watchdog": ".watchdog",
     "WatchdogAction": ".watchdog",
     "run_headless": ".run",
+    "runtime_keys": ".runtime",
 })

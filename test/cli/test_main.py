@@ -200,3 +200,86 @@ def test_usage_errors_are_one_line_too(capsys) -> None:
 
 def test_recover_of_a_missing_bag(tmp_path: Path, capsys) -> None:
     _assert_one_line_error(_error(capsys, "bag", "recover", str(tmp_path / "none.mcap")), "no such recording")
+
+
+# ------------------------------------------------------------------------------------ live view
+
+
+@pytest.mark.slow
+def test_run_live_serves_foxglove_and_takes_a_client_command(tmp_path: Path) -> None:
+    import signal
+    import socket
+    import time
+
+    from foxglove_client import FoxgloveClient
+
+    from drill_sim.io import topics as t
+    from drill_sim.io.messages import deserialize, float64_msg, serialize
+
+    with socket.socket() as probe:  # a free port (the OS may hand it out again, rarely)
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "live.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "drill_sim", "run", *SHORT, "--duration", "600", "--out", str(out),
+                             "--no-progress", "--live", str(port)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                client = FoxgloveClient(f"ws://localhost:{port}", timeout=2)
+                break
+            except OSError:
+                assert proc.poll() is None and time.monotonic() < deadline, "the live server did not come up"
+                time.sleep(0.2)
+        client.subscribe("/drill/state")
+        state = deserialize(client.next_message("/drill/state")[1], t.DRILL_STATE)
+        assert state.top_drive_speed_cmd != 3.25
+        channel = client.advertise("/top_drive/speed_cmd")
+        client.publish(channel, serialize(float64_msg(3.25), t.FLOAT64))
+        client.publish(channel, serialize(float64_msg(-1.0), t.FLOAT64))  # refused by the simulator's limits
+        client.until(lambda: any(deserialize(p, t.DRILL_STATE).top_drive_speed_cmd == 3.25
+                                 for _, p in client.received("/drill/state")), "the rig to take the client's command")
+        client.until(lambda: any("live server" in s["message"] for s in client.statuses), "the refusal's status")
+        client.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    assert f"live: Foxglove WebSocket at ws://localhost:{port}" in stderr and "(interrupted)" in stdout
+    assert "live: 2 client commands, 1 client inputs refused (last: " in stderr
+    assert "value -1.0" in stderr  # the refusal, logged with its value
+    assert read_bag(out)["top_drive/speed_cmd"].value.tolist()[-2:] == [3.25, -1.0]  # recorded as received
+
+
+def test_bad_live_port_and_a_port_in_use(tmp_path: Path, capsys) -> None:
+    import socket
+
+    _assert_one_line_error(_error(capsys, "run", "--live", "http"), "--live", "'http' is not a port number")
+    _assert_one_line_error(_error(capsys, "run", "--live", "70000"), "--live", "not a port in 0..65535")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        _assert_one_line_error(
+            _error(capsys, "run", *SHORT, "--live", str(port), "--out", str(tmp_path / "x.mcap"), "--no-progress"),
+            f"cannot start the live Foxglove server on 127.0.0.1:{port}", "Address already in use")
+    assert not list(tmp_path.rglob("*.mcap"))  # refused before the bag was opened
+
+
+def test_a_schedule_the_run_refuses_also_stops_the_live_server(tmp_path: Path, capsys) -> None:
+    import socket
+
+    schedule = tmp_path / "s.yaml"
+    schedule.write_text("commands:\n  - {time: 0, hook_load: 4000000}\n")  # within the rating, beyond this string's weight
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = _error(capsys, "run", *SHORT, "--schedule", str(schedule), "--live", str(port), "--out",
+                  str(tmp_path / "x.mcap"), "--no-progress")
+    assert proc.returncode == 2
+    served, error = proc.stderr.splitlines()  # where it served, then why the run did not start
+    assert served == f"live: Foxglove WebSocket at ws://localhost:{port}"
+    assert error.startswith("drill-sim: error: ") and "commands[0].hook_load" in error and "above" in error
+    with socket.socket() as again:  # the port is free: the server was stopped, not left serving
+        again.bind(("127.0.0.1", port))
