@@ -101,3 +101,18 @@ def test_readme_parameter_table_is_the_generated_one() -> None:
                            text=True, check=True).stdout
     readme = (ROOT / "README.md").read_text()
     assert table.strip() in readme, "regenerate the README table with: drill-sim params --markdown"
+
+
+@pytest.mark.parametrize(("text", "value"), [("1e5", 1e5), ("2.0e6", 2e6), ("1.5E-3", 1.5e-3), (".5e1", 5.0),
+                                             ("-3.e2", -300.0), ("2.0e+6", 2e6)])
+def test_scientific_notation_is_a_number_in_configs_overrides_and_schedules(tmp_path: Path, text: str,
+                                                                           value: float) -> None:
+    """YAML 1.2 floats: PyYAML (YAML 1.1) reads 1e5 and 2.0e6 as strings, which a user never means."""
+    from drill_sim.stepping.schedule import Schedule
+
+    assert config.parse_yaml(text) == value
+    magnitude = text.lstrip("-")
+    assert config.load(None, [f"top_drive.hook_load_rate={magnitude}"]).top_drive.hook_load_rate == abs(value)
+    schedule = tmp_path / "s.yaml"
+    schedule.write_text(f"commands:\n  - {{time: 0, top_drive_torque: {text}}}\n")
+    assert Schedule.load(schedule).setpoints[0].value == value
