@@ -178,6 +178,14 @@ class Contact(_Model):
         "sets the stick spring k_t = μ_s w_b / s_0",
         gt=0,
     )
+    stribeck_speed: float = param(
+        0.0,
+        "m/s",
+        "v_s",
+        "Stribeck speed of the wall friction: a sliding contact carries μ_k + (μ_s - μ_k) exp(-|v|/v_s), v its slip "
+        "speed, so friction weakens with speed instead of dropping to μ_k at once; 0: the drop at once",
+        ge=0,
+    )
     point_spacing: float = param(
         10.0,
         "m",

@@ -181,8 +181,13 @@ def wall_contact(i, y, z, rate_y, rate_z, slip_y, slip_z, slip_tx, slip_u, rate_
     r = sqrt(y² + z²) > δ. Friction (eqs 10-11, read as in docs/model.md) opposes the contact
     point's slip s = (t·Δc + R_c Δθx, Δu) over the step (``slip_*``: the point's displacement
     since the committed state), t the circumferential direction. A stick spring k_t carries the
-    friction while |F| ≤ μ_s F_n (stuck) or μ_k F_n (after slipping); beyond it the contact
-    slides at μ_k F_n. This return mapping sticks exactly and re-sticks when the slip reverses.
+    friction while |F| ≤ μ_s F_n (stuck) or μ(v) F_n (after slipping); beyond it the contact
+    slides at μ(v) F_n. μ(v) = μ_k + (μ_s - μ_k) exp(-|v|/v_s), v the slip speed of the contact
+    point, is the Stribeck curve of lubricated steel on rock (Stribeck 1902; the exponential
+    form of Armstrong-Hélouvry 1994; Brett 1992 and Navarro-López & Cortés 2007 for drillstrings):
+    its falling branch is a negative damping that feeds stick-slip at low speed and fades at
+    high speed; v_s = 0 (``contact.stribeck_speed``) is μ_k at once, the original model.
+    This return mapping sticks exactly and re-sticks when the slip reverses.
     A stuck contact also carries the damping c_t ṡ (critical for the point's torsion), so the
     stick spring, a regularisation, does not ring; only the elastic part is history
     (``trial.wall_force``). Writes the point's trial state; returns the force on the pipe as
@@ -214,14 +219,18 @@ def wall_contact(i, y, z, rate_y, rate_z, slip_y, slip_z, slip_tx, slip_u, rate_
     trial_c = elastic_c - c_t * rate_c
     trial_a = elastic_a - c_t * rate_u
     size = math.sqrt(trial_c * trial_c + trial_a * trial_a)
-    capacity = (contact.mu_s if stuck0[i] else contact.mu_k) * fn
+    sliding = contact.mu_k
+    if contact.stribeck_speed > 0.0:  # the Stribeck curve: friction falls with slip speed toward μ_k
+        speed = math.sqrt(rate_c * rate_c + rate_u * rate_u)
+        sliding += (contact.mu_s - contact.mu_k) * math.exp(-speed / contact.stribeck_speed)
+    capacity = (contact.mu_s if stuck0[i] else sliding) * fn
     if size <= capacity:
         fc, fa = trial_c, trial_a
         f_t[i, 0] = elastic_c
         f_t[i, 1] = elastic_a
         stuck[i] = 1
     else:
-        scale = contact.mu_k * fn / size
+        scale = sliding * fn / size
         fc, fa = trial_c * scale, trial_a * scale
         f_t[i, 0] = fc
         f_t[i, 1] = fa

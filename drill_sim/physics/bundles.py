@@ -101,6 +101,7 @@ class ContactParameters(NamedTuple):
 
     mu_s: float  # static friction coefficient μ_s [-]
     mu_k: float  # kinetic friction coefficient μ_k [-]
+    stribeck_speed: float = 0.0  # v_s of the sliding friction μ_k + (μ_s - μ_k) exp(-|v|/v_s) [m/s]; 0: μ_k at once
 
 
 class DriveParameters(NamedTuple):
@@ -217,7 +218,7 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
     c, bit, rgd, vw, td = config.contact, config.bit, config.bit.rgd, config.bit.velocity_weakening, config.top_drive
     bit_inertia = model.mass[0, model.bit_node * N_DOF + TX]
     return Parameters(
-        contact=ContactParameters(mu_s=c.static_friction, mu_k=c.kinetic_friction),
+        contact=ContactParameters(mu_s=c.static_friction, mu_k=c.kinetic_friction, stribeck_speed=c.stribeck_speed),
         drive=DriveParameters(kp=td.speed_kp, ki=td.speed_ki, max_torque=td.max_torque,
                               hook_load_rate=td.hook_load_rate, vertical_weight=model.vertical_weight,
                               autodriller_gain=td.autodriller_gain),

@@ -47,6 +47,7 @@ RUNTIME_KEYS = (  # config keys that change in the field and so may change mid-r
     "bit.velocity_weakening.",
     "contact.static_friction",
     "contact.kinetic_friction",
+    "contact.stribeck_speed",
     "mud.",
     "top_drive.speed_kp",
     "top_drive.speed_ki",

@@ -17,7 +17,7 @@ from drill_sim.errors import StaticsError
 from drill_sim.linalg import banded
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics import bundles as pb
-from drill_sim.physics.dofs import N_DOF, TY, TZ, V, W
+from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, V, W
 from drill_sim.physics.model import build_model
 from drill_sim.physics.statics import solve_static
 from drill_sim.stepping.simulator import Simulator
@@ -151,3 +151,28 @@ def test_contact_points_too_far_apart_for_the_compression_name_the_spacing() -> 
     cfg = config.load("config/default.yaml", ["mesh.max_element_length=30", "contact.point_spacing=30"])
     with pytest.raises(StaticsError, match=r"buckled.*contact.point_spacing below"):
         Simulator(cfg)
+
+
+@pytest.mark.parametrize(("stribeck", "omega"), [(0.0, 2.0), (0.3, 0.5), (0.3, 2.0), (0.3, 20.0), (0.05, 2.0)])
+def test_a_sliding_contact_carries_the_stribeck_friction_of_its_slip_speed(stribeck: float, omega: float) -> None:
+    """F_c = μ(v) F_n, μ(v) = μ_k + (μ_s - μ_k) exp(-v/v_s), v = R_c ω the contact point's slip speed;
+    v_s = 0 is μ_k (the original model). Exact to rounding: the return mapping slides at capacity."""
+    cfg = config.load("config/default.yaml", ["sections.0.length=90", f"contact.stribeck_speed={stribeck}"])
+    model = build_model(cfg)
+    string = pb.string_arrays(model)
+    params = pb.parameters(cfg, model)
+    committed, trial = pb.new_step_state(model), pb.new_step_state(model)
+    q, v = np.zeros(model.n_dof), np.zeros(model.n_dof)
+    node = 5
+    q[N_DOF * node + V] = -(model.node_clearance[node] + 0.001)
+    v[N_DOF * node + TX] = omega
+    q[N_DOF * node + TX] = 1.0  # a turn far beyond the stick spring's reach (R_c · 1 rad ≫ s_0): sliding
+    committed.q[:] = q
+    committed.q[N_DOF * node + TX] = 0.0
+    kern.wall_forces(q, v, string, params.contact, committed, trial)
+    speed = model.contact_radius[node] * omega
+    c = cfg.contact
+    mu = c.kinetic_friction if stribeck == 0.0 else (
+        c.kinetic_friction + (c.static_friction - c.kinetic_friction) * np.exp(-speed / stribeck))
+    assert trial.wall_stuck[node] == 0
+    assert abs(trial.wall_force[node, 0]) == pytest.approx(mu * trial.normal[node], rel=1e-12)
