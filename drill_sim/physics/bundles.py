@@ -113,6 +113,7 @@ class DriveParameters(NamedTuple):
     hook_load_rate: float  # slew rate of the applied hook load [N/s]
     vertical_weight: float  # buoyed weight of the lumped vertical string W_v [N]
     autodriller_gain: float  # K_ad of dHL/dt = K_ad (WOB - WOB_cmd) [1/s]
+    max_hook_load: float = math.inf  # the largest hook load the autodriller may ask for [N] (stepping.limits)
 
 
 class BitParameters(NamedTuple):

@@ -156,15 +156,17 @@ def apply_hook_rate_limit(scheme, params, cmd, state):
     """Move the applied hook load toward its setpoint by at most the hoist's slew rate × Δt.
 
     With a WOB set-point (the autodriller, as drillers run it), the setpoint itself integrates
-    the WOB error first: HL* ← HL + K_ad Δt (WOB - WOB_cmd), HL* ≥ 0 — a heavy bit is lifted,
-    a light one lowered, off bottom the string is lowered until it tags. Returns the hook load
+    the WOB error first: HL* ← HL + K_ad Δt (WOB - WOB_cmd), 0 ≤ HL* ≤ HL_max (the limit a
+    hook-load command has) — a heavy bit is lifted, a light one lowered, off bottom the string
+    is lowered until it tags; a WOB the hoist cannot reach leaves the hook at a limit, not beyond. Returns the hook load
     before the move (for a step that has to be undone).
     """
     hook = cmd[C_HOOK]
     wob_target = cmd[C_WOB_TARGET]
     if wob_target == wob_target:  # not NaN: autodriller on
         error = state.bit[B_WOB] - wob_target
-        cmd[C_HOOK_TARGET] = max(0.0, hook + params.drive.autodriller_gain * scheme.dt * error)
+        wanted = hook + params.drive.autodriller_gain * scheme.dt * error
+        cmd[C_HOOK_TARGET] = min(max(0.0, wanted), params.drive.max_hook_load)
     step = params.drive.hook_load_rate * scheme.dt
     cmd[C_HOOK] = hook + min(max(cmd[C_HOOK_TARGET] - hook, -step), step)
     return hook

@@ -156,11 +156,16 @@ class Simulator:
         self._initial_factor = self._factor_copy(self._levels[0])
         self._initial_stale = False
 
+    def _parameters(self, config: Config) -> pb.Parameters:
+        """The kernels' parameters, with the autodriller held within the hook-load limits a command has."""
+        params = pb.parameters(config, self.model)
+        return params._replace(drive=params.drive._replace(max_hook_load=self.hook_limits.maximum))
+
     def _setup_model(self, config: Config) -> None:
         """Everything derived from the config's model part: mesh, matrices, kernel bundles."""
         m = self.model = build_model(config)
         self.hook_limits = hook_load_limits(config, m)  # buoyancy changes with the mud
-        self.params = pb.parameters(config, m)
+        self.params = self._parameters(config)
         self.string = pb.string_arrays(m)
         self.matrices = kern.LinearMatrices(banded.to_blocks(m.mass), banded.to_blocks(m.stiffness),
                                             banded.to_blocks(m.damping))
@@ -350,7 +355,7 @@ class Simulator:
             self._setup_model(new)
             self._initial_stale = True
         else:
-            self.params = pb.parameters(new, self.model)
+            self.params = self._parameters(new)
             del self._levels[1:]
         s = self.state
         s.g[:] = self._net_force(s).g  # the HHT history term under the new parameters

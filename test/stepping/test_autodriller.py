@@ -76,3 +76,14 @@ def test_a_schedule_wob_entry_drives_the_autodriller_and_is_recorded(tmp_path) -
     assert sim.commands().wob_cmd is None  # the hook-load entry at 9 s ended it
     wob_cmd = read_bag(sink.directory, ["wob_cmd"])["wob_cmd"]
     assert [round(v) for v in wob_cmd.fields["data"]] == [round(target)]
+
+
+def test_the_autodriller_stays_within_the_hook_load_limit() -> None:
+    """A WOB the hoist cannot take off (the string at rest, held by the wall's static friction)
+    winds the hook load up to the limit a command has, and no further."""
+    sim = Simulator(config.load(None, ["sections.0.length=200", "top_drive.max_hook_load=1.0e6",
+                                       "top_drive.hook_load_rate=5e5"]))
+    sim.set_wob_command(1e3)
+    sim.advance(6.0)
+    assert sim.commands().hook_load == pytest.approx(sim.hook_limits.maximum, rel=1e-9)
+    assert sim.hook_limits.maximum == 1.0e6
