@@ -58,7 +58,7 @@ def test_overrides_are_yaml_typed_and_survive_a_dump_round_trip() -> None:
 
 #: The units a parameter may be given in: SI (and "-" for a dimensionless number).
 SI_UNITS = {"-", "1/s", "Hz", "N", "N/m", "N/m²", "N/s", "N·m", "N·m/rad", "N·m·s/rad", "N·s/m²", "Pa", "Pa·s", "Pa·sⁿ", "kg",
-            "kg/m³", "kg·m²", "m", "m/(N·rev)", "m/s²", "m³/s", "rad/s", "s"}
+            "kg/m³", "kg·m²", "m", "m/(N·rev)", "m/s", "m/s²", "m³/s", "rad/s", "s"}
 
 
 def _leaf_types(model: type[BaseModel], prefix: str = "") -> dict[str, object]:
