@@ -1,4 +1,4 @@
-"""The ``drill-sim`` command: run, sweep, modes, params, analyze, replay, resim, bag recover/export.
+"""The ``drill-sim`` command: run, sweep, study, modes, params, analyze, replay, resim, bag recover/export.
 
 User errors (a bad config, ``--set``, schedule, recording path) are one line on stderr,
 ``drill-sim: error: <message>``, and exit code 2, never a traceback: the message already names
@@ -140,6 +140,24 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--dry-run", action="store_true", help="check the spec and count the cases; run nothing")
     sweep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar or lines")
     sweep.set_defaults(handler=_cmd_sweep)
+
+    study = sub.add_parser("study", help="re-run a published study's sweeps on Dask and score them point by point "
+                                         "(HTML report, PNG figures, JSON)")
+    study.add_argument("name", choices=["paper"], help="paper: the stick-slip paper's Figs 6-8 and 12-15")
+    study.add_argument("--out", metavar="DIR", help="study directory (default studies/<name>); re-running resumes it")
+    study_engine = study.add_mutually_exclusive_group()
+    study_engine.add_argument("--workers", type=_positive_int, metavar="N",
+                              help="local cluster of N worker processes (default: one per core)")
+    study_engine.add_argument("--scheduler", metavar="ADDRESS",
+                              help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (workers need drill_sim)")
+    study.add_argument("--duration", type=_positive_seconds, default=60.0, metavar="S",
+                       help="simulated seconds per case, the second half scored (default 60)")
+    for rig, stock in (("field", "default.yaml"), ("lab", "lab_scale.yaml")):
+        study.add_argument(f"--{rig}-config", metavar="FILE", help=f"the {rig} rig's config (default config/{stock})")
+        study.add_argument(f"--{rig}-set", metavar="KEY=VALUE", action="append", default=[],
+                           help=f"override one value of the {rig} rig's config (repeatable)")
+    study.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar or lines")
+    study.set_defaults(handler=_cmd_study)
 
     modes = sub.add_parser("modes", help="natural frequencies and critical rotary speeds")
     _config_arguments(modes)
@@ -573,6 +591,24 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"figures: {', '.join(str(f) for f in figures) or 'none (no case finished ok, or no plots and no 2-D grid)'}")
     if result.interrupted:
         print(f"re-run the same command to finish the other {result.total - result.done} cases")
+        return 130
+    return 0
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from drill_sim.study import paper, report
+
+    out = Path(args.out) if args.out else Path("studies") / args.name
+    options = paper.Options(out=out.resolve(), duration=args.duration,
+                            configs={"field": args.field_config, "lab": args.lab_config},
+                            overrides={"field": tuple(args.field_set), "lab": tuple(args.lab_set)},
+                            workers=args.workers, scheduler=args.scheduler, progress=args.progress)
+    result = paper.run(options)
+    paths = report.write(result)
+    print(report.text(result))
+    print(f"report: {paths['html']}\njson: {paths['json']}\nfigures: {paths['figures']}")
+    if result.interrupted:
+        print("interrupted: re-run the same command to finish the other cases")
         return 130
     return 0
 

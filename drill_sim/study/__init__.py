@@ -1,0 +1,7 @@
+"""Studies: published results re-run on drill_sim and scored point by point.
+
+* :mod:`.reference`: the paper's sweeps, numbers and statements, in one table by figure;
+* :mod:`.paper`: ``drill-sim study paper``, its sweeps on the sweep engine (:mod:`drill_sim.sweep`)
+  and the scoring of every check;
+* :mod:`.report`: the figures, ``report.html``, ``study.json`` and the text table.
+"""
