@@ -28,6 +28,7 @@ LAYERS: dict[str, int] = {
     "controllers": 3, "io": 3,
     "analysis": 4,  # reads bags through io
     "cil": 5, "playback": 5, "sweep": 5,  # sweeps run many simulator cases and score them
+    "study": 5,  # studies run their sweeps on the sweep engine and score them against a paper
     "bench": 6, "cli": 6, "ros": 6, "testing": 6, "__main__": 6, "__init__": 6,
 }
 #: Distributions that are ROS 2 itself (rclpy and the message packages it generates code for).

@@ -5,3 +5,10 @@
   and the scoring of every check;
 * :mod:`.report`: the figures, ``report.html``, ``study.json`` and the text table.
 """
+
+from __future__ import annotations
+
+from .paper import Options, StudyError, StudyResult, run
+from .reference import CHECKS, SWEEPS
+
+__all__ = ["CHECKS", "SWEEPS", "Options", "StudyError", "StudyResult", "run"]

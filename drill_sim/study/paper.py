@@ -30,7 +30,7 @@ import yaml
 
 from drill_sim.errors import DrillSimError
 
-from .reference import BY_SWEEP, CHECKS, LAB_RECORD_LENGTH, QUANTITIES, SWEEPS, Check, SweepDef
+from .reference import CHECKS, LAB_RECORD_LENGTH, QUANTITIES, SWEEPS, Check, SweepDef
 
 DEFAULT_DURATION = 60.0  # s simulated per case
 STOCK_CONFIGS = {"field": "default.yaml", "lab": "lab_scale.yaml"}
@@ -378,4 +378,4 @@ def run(options: Options, log: Callable[[str], None] | None = None) -> StudyResu
     return StudyResult(options, sweeps, checks, interrupted, ran, time.perf_counter() - start)
 
 
-__all__ = ["BY_SWEEP", "CheckResult", "Options", "StudyError", "StudyResult", "evaluate", "run"]
+__all__ = ["CheckResult", "Options", "StudyError", "StudyResult", "evaluate", "run"]

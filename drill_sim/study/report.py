@@ -4,6 +4,7 @@ Layout of ``OUT/``::
 
     report.html       every figure beside the paper's numbers and statements, pass/fail per point
     study.json        every point: inputs, our value, the paper's value, tolerance, pass/fail
+    checks.md         the checks as a Markdown table (the README's)
     figures/          <sweep>_bit_speed.png (the bit speed of every case, as the paper's time
                       figures) and <sweep>_checks.png (each checked quantity against the input)
     sweeps/<sweep>/   the sweep engine's own output: spec.yaml, cases/, results.parquet, bags/
@@ -56,6 +57,7 @@ def write(result: StudyResult) -> dict[str, Path]:
     json_path, html_path = out / "study.json", out / "report.html"
     json_path.write_text(json.dumps(as_dict(result), indent=1, allow_nan=False) + "\n")
     html_path.write_text(to_html(result, figures, out))
+    (out / "checks.md").write_text(markdown_table(result) + "\n")
     return {"html": html_path, "json": json_path, "figures": out / "figures"}
 
 

@@ -191,6 +191,8 @@ def test_the_study_writes_a_report_and_json_with_every_point(tiny_study) -> None
         assert f"src='figures/{name}'" in page and (out / "figures" / name).stat().st_size > 10_000
     assert f"{data['summary']['passed']} of {len(CHECKS)} checks pass" in proc.stdout
     assert "fig15_stick_time" in proc.stdout and "report: " in proc.stdout
+    table = (out / "checks.md").read_text().splitlines()
+    assert len(table) == 2 + len(CHECKS) and [line.split(" | ")[1].split()[0] for line in table[2:]] == [c.key for c in CHECKS]
     # each sweep is an ordinary sweep spec, beside its table
     for s in data["sweeps"]:
         assert (out / s["spec"]).is_file() and (out / s["table"]).is_file()
