@@ -18,6 +18,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
@@ -371,8 +372,8 @@ def to_html(result: StudyResult, figures: dict[str, list[Path]], out: Path) -> s
                        [(c.check.figure, c.check.key, c.criterion, f"{sum(r['pass'] for r in c.rows)}/{len(c.rows)}",
                          _verdict(c.passed), "yes" if c.check.target else "") for c in result.checks],
                        ["pass" if c.passed else "fail" for c in result.checks]))
-    body.append("<h2>What the paper gives and what the study assumes</h2><pre>"
-                + html.escape(reference.__doc__ or "") + "</pre>")
+    plain = re.sub(r":\w+:`([^`]+)`", r"\1", reference.__doc__ or "").replace("``", "")  # reST roles, as text
+    body.append("<h2>What the paper gives and what the study assumes</h2><pre>" + html.escape(plain) + "</pre>")
     for sweep in result.sweeps:
         d = sweep.definition
         body.append(f"<h2>{html.escape(d.figures)}: {html.escape(d.title)}</h2>")

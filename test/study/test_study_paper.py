@@ -138,6 +138,23 @@ def test_lab_stick_time_is_compared_per_stated_record_length() -> None:
     assert result.passed and reference.LAB_RECORD_LENGTH == 30.0
 
 
+def test_an_interrupted_study_reports_the_cases_not_run_as_failed(tmp_path: Path) -> None:
+    from drill_sim.study import report
+
+    options = paper.Options(out=tmp_path / "paper", duration=0.3, overrides={"field": ("sections.0.length=200",)})
+    prepared = paper.prepare(options)  # the specs written and validated; nothing run (as after an early Ctrl-C)
+    sweeps = paper.collect(prepared)
+    assert [p.status for s in sweeps for p in s.points] == ["not run"] * 18
+    checks = [evaluate(c, next(s for s in sweeps if s.definition.key == c.sweep)) for c in CHECKS]
+    assert not any(c.passed for c in checks)
+    assert all(r["ours"] is None for r in checks[0].rows) and "not run" in checks[0].rows[0]["note"]
+    result = paper.StudyResult(options, sweeps, checks, interrupted=True, ran=0, wall_time=0.0)
+    paths = report.write(result)
+    data = json.loads(paths["json"].read_text())
+    assert data["interrupted"] and data["summary"]["passed"] == 0
+    assert "interrupted" in paths["html"].read_text()
+
+
 # ------------------------------------------------------------------------ the command, for real
 
 
