@@ -8,12 +8,22 @@ several runs can share ``runs/``. A path without the ``.mcap`` suffix is the dir
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+# libyaml when PyYAML has it (the same YAML, ~10x faster: a recording's close writes three documents)
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _dump(doc: Any) -> str:
+    return yaml.dump(doc, Dumper=_Dumper, sort_keys=False)
 
 ROSBAG2_VERSION = 9  # metadata version of rosbag2 in Jazzy/Kilted
 STORAGE_ID = "mcap"
@@ -60,9 +70,16 @@ def qos_profiles(latched: bool = False, depth: int | None = None) -> list[dict[s
     ]
 
 
+@cache
 def qos_yaml(latched: bool = False, depth: int | None = None) -> str:
     """QoS as the YAML string stored in an MCAP channel's ``offered_qos_profiles``."""
-    return yaml.safe_dump(qos_profiles(latched, depth), sort_keys=False).strip()
+    return _dump(qos_profiles(latched, depth)).strip()
+
+
+@lru_cache(maxsize=64)
+def _parsed_qos(text: str) -> list[dict[str, Any]]:
+    """A channel's QoS YAML parsed (a recording has two or three distinct ones; copy before use)."""
+    return yaml.load(text, Loader=_Loader) or []
 
 
 @dataclass
@@ -97,7 +114,7 @@ def metadata_dict(
                         "name": t.name,
                         "type": t.msgtype,
                         "serialization_format": SERIALIZATION,
-                        "offered_qos_profiles": yaml.safe_load(t.offered_qos) or [],
+                        "offered_qos_profiles": copy.deepcopy(_parsed_qos(t.offered_qos)),
                         "type_description_hash": t.type_hash,
                     },
                     "message_count": t.message_count,
@@ -124,11 +141,11 @@ def metadata_dict(
 def serialized_metadata(mcap_name: str, topics: list[TopicStats], start_ns: int, end_ns: int) -> str:
     """The inner document as YAML: what the MCAP's ``rosbag2`` metadata record holds."""
     doc = metadata_dict(mcap_name, topics, start_ns, end_ns)
-    return yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False)
+    return _dump(doc["rosbag2_bagfile_information"])
 
 
-def write_metadata(paths: BagPaths, topics: list[TopicStats], start_ns: int, end_ns: int) -> str:
-    """Write ``metadata.yaml`` atomically (tmp + rename); return the inner document as YAML.
+def write_metadata(paths: BagPaths, topics: list[TopicStats], start_ns: int, end_ns: int) -> None:
+    """Write ``metadata.yaml`` atomically (tmp + rename).
 
     On an OSError (a full disk) the temporary file is removed, not left behind empty, and
     the error is raised; an older ``metadata.yaml`` stays as it was.
@@ -136,9 +153,8 @@ def write_metadata(paths: BagPaths, topics: list[TopicStats], start_ns: int, end
     doc = metadata_dict(paths.mcap.name, topics, start_ns, end_ns)
     tmp = paths.metadata.with_suffix(".yaml.tmp")
     try:
-        tmp.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+        tmp.write_text(_dump(doc), encoding="utf-8")
         os.replace(tmp, paths.metadata)
     except OSError:
         tmp.unlink(missing_ok=True)
         raise
-    return yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False)

@@ -4,10 +4,22 @@ Everything goes through a rosbags ``Typestore`` (pure Python, no ROS install): i
 stock ROS 2 types, and the drill_sim_msgs types are added from the very .msg files the ROS
 interface package builds from, so the bag's embedded schemas and a colcon-built
 ``drill_sim_msgs`` can never disagree.
+
+The recorder's hot path does not build message objects: :func:`serialize_outputs` packs the
+CDR of every output topic of a sample straight from the :class:`Outputs` with precompiled
+:mod:`struct` layouts (about 10 µs a sample against about 190 µs for building rosbags messages
+and calling ``serialize_cdr``). Every output message has a fixed layout once the station
+count is known (constant frame ids, float64/uint8/bool fields, one sequence of fixed-size
+structs), so a layout is a struct format with CDR's alignment padding written out; the
+result is byte-identical to :func:`serialize` of :func:`outputs_to_messages` (a test holds
+them to it over random samples), and :func:`outputs_to_messages` stays the definition of
+what each topic carries.
 """
 
 from __future__ import annotations
 
+import operator
+import struct
 from functools import lru_cache
 from typing import Any
 
@@ -120,16 +132,22 @@ def lateral_state_msg(out: Outputs) -> Any:
     return types[t.LATERAL_STATE](header=header(seconds_to_ns(out.time)), stations=stations)
 
 
+#: The ``std_msgs/Float64`` output topics and the :class:`Outputs` field each carries.
+FLOAT64_FIELDS: dict[str, str] = {
+    t.BIT_RPM.name: "bit_rpm",
+    t.BIT_WOB.name: "wob",
+    t.BIT_TOB.name: "tob",
+    t.TOP_DRIVE_SPEED.name: "top_drive_speed",
+    t.TOP_DRIVE_TORQUE.name: "motor_torque",
+    t.HOOK_LOAD.name: "hook_load",
+}
+
+
 def outputs_to_messages(out: Outputs) -> dict[str, Any]:
-    """All output-topic messages for one sample, keyed by relative topic name."""
+    """All output-topic messages for one sample, keyed by relative topic name (order of ``OUTPUT_TOPICS``)."""
     return {
         t.DRILL_STATE_TOPIC.name: drill_state_msg(out),
-        t.BIT_RPM.name: float64_msg(out.bit_rpm),
-        t.BIT_WOB.name: float64_msg(out.wob),
-        t.BIT_TOB.name: float64_msg(out.tob),
-        t.TOP_DRIVE_SPEED.name: float64_msg(out.top_drive_speed),
-        t.TOP_DRIVE_TORQUE.name: float64_msg(out.motor_torque),
-        t.HOOK_LOAD.name: float64_msg(out.hook_load),
+        **{name: float64_msg(getattr(out, field)) for name, field in FLOAT64_FIELDS.items()},
         t.BIT_WRENCH.name: wrench_msg(out),
         t.LATERAL_STATE_TOPIC.name: lateral_state_msg(out),
     }
@@ -143,3 +161,88 @@ def serialize(msg: Any, msgtype: str) -> bytes:
 def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     """Inverse of :func:`serialize`."""
     return typestore().deserialize_cdr(data, msgtype)
+
+
+# -- fixed-layout CDR ------------------------------------------------------------------------
+
+_ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little-endian, no options: what serialize_cdr writes first
+#: struct codes of the primitive fields of :data:`FIELD_DTYPES`
+_CODE = {np.float64: "d", np.uint8: "B", np.bool_: "?"}
+
+
+class _Layout:
+    """A struct format for one fixed-layout CDR message, padding written out.
+
+    CDR aligns each primitive to its own size, counted from the start of the body (after the
+    4-byte encapsulation header), so the padding depends only on the field sequence.
+    """
+
+    def __init__(self) -> None:
+        self.format = "<4s"  # the encapsulation header
+        self.offset = 0
+
+    def align(self, size: int) -> _Layout:
+        pad = -self.offset % size
+        if pad:
+            self.format += f"{pad}x"
+            self.offset += pad
+        return self
+
+    def add(self, code: str, count: int = 1) -> _Layout:
+        size = struct.calcsize(code)
+        self.align(size)
+        self.format += f"{count}{code}"
+        self.offset += size * count
+        return self
+
+    def header(self, frame_id: bytes) -> _Layout:
+        """``std_msgs/Header``: stamp (int32 sec, uint32 nanosec), then the string (uint32 length with NUL, bytes, NUL)."""
+        self.add("i").add("I").add("I")
+        self.format += f"{len(frame_id) + 1}s"  # struct pads the bytes with the NUL
+        self.offset += len(frame_id) + 1
+        return self
+
+    def compile(self) -> struct.Struct:
+        return struct.Struct(self.format)
+
+
+_WRENCH_FRAME = t.WRENCH_FRAME_ID.encode()
+_FLOAT64 = _Layout().add("d").compile()
+_DRILL_STATE_LAYOUT = _Layout().header(b"")
+for _name in SCALAR_FIELDS:  # the fields after the header, in DrillState.msg order (a test checks it)
+    _DRILL_STATE_LAYOUT.add(_CODE[FIELD_DTYPES[_name]])
+_DRILL_STATE = _DRILL_STATE_LAYOUT.compile()
+_WRENCH = _Layout().header(_WRENCH_FRAME).add("d", 6).compile()  # force x y z, torque x y z
+
+
+@lru_cache(maxsize=8)
+def _lateral_head(stations: int) -> struct.Struct:
+    """``LateralState`` up to its stations: header, sequence length, the padding before the first float64."""
+    layout = _Layout().header(b"").add("I")
+    if stations:  # no element, no alignment: an empty sequence ends the message
+        layout.align(8)
+    return layout.compile()
+
+
+_SCALARS = operator.attrgetter(*SCALAR_FIELDS)
+_FLOAT64_VALUES = operator.attrgetter(*FLOAT64_FIELDS.values())
+_STATION_COLUMNS = operator.attrgetter(*STATION_FIELDS)
+
+
+def serialize_outputs(out: Outputs) -> list[tuple[str, bytes]]:
+    """The CDR of every output topic of ``out``, by relative topic name (order of ``OUTPUT_TOPICS``).
+
+    Byte-identical to ``serialize(outputs_to_messages(out)[name], msgtype)`` for each topic.
+    """
+    sec, nanosec = divmod(seconds_to_ns(out.time), 1_000_000_000)
+    columns = np.array(_STATION_COLUMNS(out.lateral), dtype="<f8").reshape(len(STATION_FIELDS), -1)
+    stations = columns.shape[1]
+    pack = _FLOAT64.pack
+    return [
+        (t.DRILL_STATE_TOPIC.name, _DRILL_STATE.pack(_ENCAPSULATION, sec, nanosec, 1, b"", *_SCALARS(out))),
+        *[(name, pack(_ENCAPSULATION, value)) for name, value in zip(FLOAT64_FIELDS, _FLOAT64_VALUES(out))],
+        (t.BIT_WRENCH.name, _WRENCH.pack(_ENCAPSULATION, sec, nanosec, len(_WRENCH_FRAME) + 1, _WRENCH_FRAME,
+                                         0.0, 0.0, out.wob, 0.0, 0.0, out.tob)),
+        (t.LATERAL_STATE_TOPIC.name,  # station after station: the transpose of the columns
+         _lateral_head(stations).pack(_ENCAPSULATION, sec, nanosec, 1, b"", stations) + columns.T.tobytes()),
+    ]

@@ -1,17 +1,29 @@
-"""Messages: the typestore built from msg_defs encodes a sample faithfully; rosidl reads the same files."""
+"""Messages: the typestore built from msg_defs encodes a sample faithfully; rosidl reads the same files;
+the recorder's fixed-layout CDR is byte-identical to rosbags'."""
 
 from __future__ import annotations
 
+import dataclasses
+import struct
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rigs import ROOT, make_outputs
 
 from drill_sim.io import topics
-from drill_sim.io.messages import deserialize, drill_state_msg, lateral_state_msg, outputs_to_messages, serialize
+from drill_sim.io.messages import (
+    deserialize,
+    drill_state_msg,
+    lateral_state_msg,
+    outputs_to_messages,
+    serialize,
+    serialize_outputs,
+)
 from drill_sim.io.resources import msg_dir
-from drill_sim.outputs import SCALAR_FIELDS, STATION_FIELDS, BitRegime
+from drill_sim.outputs import SCALAR_FIELDS, STATION_FIELDS, BitRegime, LateralStations, Outputs
 
 
 def test_a_sample_survives_cdr_encoding_field_by_field() -> None:
@@ -45,3 +57,51 @@ def test_interface_package_lists_every_msg() -> None:
     main = ET.parse(ROOT / "package.xml").getroot()
     assert main.findtext("export/build_type") == "ament_python"
     assert "drill_sim_msgs" in [e.text for e in main.findall("exec_depend")]
+
+
+# -- the recorder's fixed-layout CDR: byte for byte what rosbags' serialize_cdr writes ------------
+
+_ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@st.composite
+def _samples(draw: st.DrawFn) -> Outputs:
+    n = draw(st.integers(0, 9))
+    column = st.lists(_ANY_FLOAT, min_size=n, max_size=n).map(lambda v: np.array(v, dtype=np.float64))
+    values = {name: draw(_ANY_FLOAT) for name in SCALAR_FIELDS if name not in ("regime", "stuck")}
+    return Outputs(
+        time=draw(st.floats(-2.0e9, 2.0e9)),  # the stamp's seconds are an int32
+        regime=draw(st.sampled_from(BitRegime)),
+        stuck=draw(st.booleans()),
+        lateral=LateralStations(**{name: draw(column) for name in STATION_FIELDS}),
+        **values,
+    )
+
+
+@settings(max_examples=300, deadline=None)
+@given(_samples())
+def test_fixed_layout_cdr_is_byte_identical_to_rosbags(out: Outputs) -> None:
+    expected = [(name, serialize(msg, topics.topic(name).msgtype)) for name, msg in outputs_to_messages(out).items()]
+    assert serialize_outputs(out) == expected
+
+
+def test_fixed_layout_cdr_of_a_simulated_sample() -> None:
+    out = make_outputs(3, n_stations=5)
+    encoded = dict(serialize_outputs(out))
+    assert [name for name, _ in serialize_outputs(out)] == [t.name for t in topics.OUTPUT_TOPICS]
+    assert len(encoded["bit/rpm"]) == 12 and len(encoded["drill/state"]) == 118 and len(encoded["lateral/state"]) == 228
+    back = deserialize(encoded["lateral/state"], topics.LATERAL_STATE)
+    np.testing.assert_array_equal([s.contact_force for s in back.stations], out.lateral.contact_force)
+
+
+def test_fixed_layout_cdr_refuses_what_rosbags_refuses() -> None:
+    out = make_outputs(1, n_stations=4)
+    ragged = dataclasses.replace(out, lateral=dataclasses.replace(out.lateral, y=np.zeros(3)))
+    with pytest.raises(ValueError):
+        lateral_state_msg(ragged)
+    with pytest.raises(ValueError):
+        serialize_outputs(ragged)
+    with pytest.raises(struct.error):  # a stamp beyond int32 seconds: rosbags raises the same
+        serialize_outputs(dataclasses.replace(out, time=-3.0e9))
+    with pytest.raises(struct.error):
+        serialize(drill_state_msg(dataclasses.replace(out, time=-3.0e9)), topics.DRILL_STATE)
