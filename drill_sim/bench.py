@@ -8,6 +8,9 @@ Figures, not assertions (targets live in the README, next to the figures this pr
 * per-step time over the time of one bare LAPACK band solve (``dpbtrs``) of the same
   node-major matrix (half-bandwidth 11), measured in the same run: how close a whole step is
   to the linear algebra an implicit step cannot avoid;
+* ``drill-sim run`` of the default config with recording and with ``--no-record``, in turn
+  (twice each, the faster of each pair kept): both real-time factors, their ratio, the wall
+  time recording adds per output sample and the bag's size;
 * time to the first step with a warm and with a cold numba cache (separate processes);
 * peak memory (resident set) of this process;
 * with ``--node``: the ROS 2 node in ``realtime`` mode (late steps per 10 000) and in ``fast``
@@ -46,6 +49,46 @@ class MeshFigure:
     solve_us: float  # one LAPACK dpbtrs of the same size [µs]
     step_over_solve: float
     refactorisations: int
+
+
+@dataclass(frozen=True)
+class RecordingFigure:
+    seconds: float  # simulated seconds of each run
+    rtf_recording: float  # real-time factor of drill-sim run (its own figure: loop, bag open and close)
+    rtf_no_record: float  # the same with --no-record
+    ratio: float  # rtf_recording / rtf_no_record (the target: >= 0.85)
+    per_sample_us: float  # wall time recording adds per output sample [µs]
+    samples: int
+    bag_mib: float  # size of the MCAP file [MiB]
+
+
+def measure_recording(base: config_module.Config, seconds: float, repeats: int = 2) -> RecordingFigure:
+    """``drill-sim run`` with and without recording, alternately, from the same initial state."""
+    from drill_sim.io.recorder import BagRecorder
+    from drill_sim.io.sink import BagSink
+    from drill_sim.stepping.run import run_headless
+
+    cfg = config_module.with_overrides(base, ["top_drive.initial_speed_cmd=9.0"])
+    best: dict[bool, Any] = {}
+    size = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            for record in (False, True):
+                sink = None
+                if record:
+                    recorder = BagRecorder(os.path.join(tmp, f"run{i}.mcap"))
+                    recorder.preflight()  # as drill-sim run does, before the simulator is built
+                    sink = BagSink(recorder)
+                result = run_headless(Simulator(cfg), seconds, sink=sink, progress=False)
+                if record not in best or result.wall_time < best[record].wall_time:
+                    best[record] = result
+                if sink is not None:
+                    size = os.path.getsize(sink.recorder.paths.mcap)
+    with_bag, without = best[True], best[False]
+    samples = len(with_bag.samples)
+    return RecordingFigure(seconds, with_bag.real_time_factor, without.real_time_factor,
+                           with_bag.real_time_factor / without.real_time_factor,
+                           (with_bag.wall_time - without.wall_time) / samples * 1e6, samples, size / 2**20)
 
 
 def bare_band_solve_us(n_dof: int, repeats: int = 200) -> float:
@@ -113,6 +156,7 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
         "time_step_s": base.solver.time_step,
         "default": asdict(measure_mesh(base, None, seconds)),
         "meshes": [asdict(measure_mesh(base, n, seconds)) for n in counts],
+        "recording": asdict(measure_recording(base, seconds)),
         "startup_warm_s": startup_seconds(False, config_path),
         "startup_cold_s": startup_seconds(True, config_path),
     }
@@ -138,8 +182,12 @@ def report(figures: dict) -> str:
     for m in figures["meshes"]:
         lines.append(f"{m['elements']:8d} {m['dofs']:6d} {m['step_us']:9.0f} {m['real_time_factor']:7.2f} "
                      f"{m['solve_us']:11.0f} {m['step_over_solve']:12.2f} {m['refactorisations']:18d}")
+    r = figures["recording"]
     lines += [
         "",
+        f"recording      drill-sim run, {r['seconds']:g} s: RTF {r['rtf_recording']:.2f} recording, "
+        f"{r['rtf_no_record']:.2f} with --no-record ({100 * r['ratio']:.0f} %); {r['per_sample_us']:.0f} µs per "
+        f"sample ({r['samples']} samples, {r['bag_mib']:.1f} MiB)",
         f"exponent of step time vs elements: {figures['exponent']:.2f}",
         f"start-up to first step: warm cache {figures['startup_warm_s']:.2f} s, cold cache {figures['startup_cold_s']:.1f} s",
         f"peak memory: {figures['peak_memory_mib']:.0f} MiB",

@@ -42,6 +42,11 @@ def _one_line(code: int, err: str, *needles: str) -> None:
     (["run", "--set", "solver.time_step=1e-9"], ("solver.time_step", "steps", "wall time")),
     (["run", "--set", "top_drive.initial_hook_load=1e30"], ("exceeds max_hook_load",)),
     (["run", "--set", "mesh.max_element_length=0.0003"], ("10000000 elements", "GiB of memory")),
+    (["run", "--no-record", "--out", "x.mcap"], ("not allowed with argument --no-record",)),
+    (["run", "--no-record", "--overwrite"], ("--overwrite has nothing to replace",)),
+    (["run", "--no-record", "--duration", "nan"], ("must be a positive number of seconds",)),
+    (["warmup", "--set", "solver.time_step=1e-9"], ("solver.time_step", "wall time")),
+    (["warmup", "--config", "/proc/none.yaml"], ("/proc/none.yaml: config file not found",)),
 ])
 def test_absurd_arguments_are_one_line(capsys: pytest.CaptureFixture[str], args: list[str],
                                        needles: tuple[str, ...]) -> None:
@@ -90,6 +95,18 @@ def test_any_set_gives_a_valid_run_or_one_line(tmp_path_factory, capsys, overrid
     if code == 0:
         with AnyReader([out.with_suffix("")]) as reader:
             assert reader.message_count > 0
+    else:
+        _one_line(code, err)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(overrides=st.lists(st.tuples(KEYS, RUNTIME_VALUES), min_size=1, max_size=2))
+def test_any_set_gives_a_warm_up_or_one_line(capsys, overrides) -> None:
+    sets = [a for key, value in overrides for a in ("--set", f"{key}={value}")]
+    code = main(["warmup", *SHORT, *sets])
+    out, err = capsys.readouterr()
+    if code == 0:
+        assert out.startswith("numba kernels ")
     else:
         _one_line(code, err)
 

@@ -1,4 +1,4 @@
-"""The ``drill-sim`` command: run, sweep, modes, params, analyze, replay, resim, bag recover/export.
+"""The ``drill-sim`` command: run, warmup, sweep, modes, params, analyze, replay, resim, bag recover/export.
 
 User errors (a bad config, ``--set``, schedule, recording path) are one line on stderr,
 ``drill-sim: error: <message>``, and exit code 2, never a traceback: the message already names
@@ -106,8 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_seconds, default=60.0, metavar="S",
                      help="simulated seconds (default 60)")
     run.add_argument("--schedule", metavar="FILE", help="command schedule (.yaml or .csv)")
-    run.add_argument("--out", metavar="PATH",
-                     help="recording path (default runs/<config-stem>-<UTC timestamp>.mcap)")
+    target = run.add_mutually_exclusive_group()
+    target.add_argument("--out", metavar="PATH",
+                        help="recording path (default runs/<config-stem>-<UTC timestamp>.mcap)")
+    target.add_argument("--no-record", dest="record", action="store_false",
+                        help="record nothing: only the summary (for sweeps and timing)")
     run.add_argument("--overwrite", action="store_true", help="replace an existing recording at --out")
     run.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     run.set_defaults(handler=_cmd_run)
@@ -125,6 +128,11 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--dry-run", action="store_true", help="check the spec and count the cases; run nothing")
     sweep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar or lines")
     sweep.set_defaults(handler=_cmd_sweep)
+
+    warmup = sub.add_parser("warmup", help="compile the numba kernels into numba's cache now (the install command "
+                                           "runs it), so the first run or sim_node starts at once")
+    _config_arguments(warmup)
+    warmup.set_defaults(handler=_cmd_warmup)
 
     modes = sub.add_parser("modes", help="natural frequencies and critical rotary speeds")
     _config_arguments(modes)
@@ -275,23 +283,45 @@ def _cmd_run(args: argparse.Namespace) -> int:
     config = _load_config(args)  # user errors first, before the heavy imports
     schedule = Schedule.load(args.schedule) if args.schedule else Schedule()
     schedule.check_against(config)
-    out = Path(args.out) if args.out else _default_out(args.config)
+    if args.overwrite and not args.record:
+        raise UsageError("run: --overwrite has nothing to replace with --no-record (see drill-sim run --help)")
 
-    from drill_sim.io.recorder import BagRecorder
     from drill_sim.io.sink import BagSink
     from drill_sim.stepping.run import run_headless
     from drill_sim.stepping.simulator import Simulator
+    from drill_sim.stepping.warmup import warm_up
 
-    recorder = BagRecorder(out, overwrite=args.overwrite)
-    recorder.preflight(hint="; pass --overwrite or another --out")  # an unwritable --out fails before the run
-    sink = BagSink(recorder)
+    sink: BagSink | None = None
+    if args.record:
+        from drill_sim.io.recorder import BagRecorder
+
+        recorder = BagRecorder(Path(args.out) if args.out else _default_out(args.config), overwrite=args.overwrite)
+        recorder.preflight(hint="; pass --overwrite or another --out")  # an unwritable --out fails before the run
+        sink = BagSink(recorder)
+    warm_up(on_compile=_say)  # compiling (a first run after an install) is not on the run's clock
     sim = Simulator(config)
     try:
         result = run_headless(sim, args.duration, schedule, sink, progress=args.progress)
     except SolverError as err:
+        if sink is None:
+            raise
         raise _WithRecording(err, sink.directory) from None
-    print(format_summary(result, config.output.stick_speed, sink.directory))
+    print(format_summary(result, config.output.stick_speed, sink.directory if sink is not None else None))
     return 128 + result.stop_signal if result.stop_signal is not None else 0
+
+
+def _say(message: str) -> None:
+    """A progress line on stderr (stdout keeps the command's result)."""
+    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
+
+
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    config = _load_config(args) if args.config or args.overrides else None  # user errors before numba
+
+    from drill_sim.stepping.warmup import warm_up
+
+    print(warm_up(config, on_compile=_say).describe())
+    return 0
 
 
 class _WithRecording(DrillSimError):

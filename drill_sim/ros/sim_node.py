@@ -77,6 +77,7 @@ from drill_sim.outputs import Outputs
 from drill_sim.shutdown import StopRequest, stop_on_signals
 from drill_sim.stepping.simulator import Simulator
 from drill_sim.stepping.timing import RateMeter, RealtimeClock, StepTimes
+from drill_sim.stepping.warmup import warm_up
 from drill_sim.stepping.watchdog import Watchdog
 
 NODE_NAME = "sim_node"
@@ -98,6 +99,9 @@ class SimNode(Node):
         self._stopped = False  # a batch was cut short by should_stop
         self.recorder = self._make_recorder()  # an unwritable path fails here, before the statics
         config = declare_start_values(self, st.load_config(self.settings))
+        ready = warm_up(on_compile=self.get_logger().info)  # compiled before any clock starts (realtime: at the first tick)
+        if ready.compiled:
+            self.get_logger().info(ready.describe())
         self.sim = Simulator(config)
         dt = self.sim.dt
         rate = self.settings.publish_rate or config.output.rate

@@ -7,6 +7,7 @@
 | :mod:`.run` | :func:`run_headless` and the :class:`Sink` it writes through; :class:`RunResult`, :class:`Samples` |
 | :mod:`.watchdog` | :class:`Watchdog`: what the rig does when its controller goes silent |
 | :mod:`.timing` | wall-clock pacing and its figures: :class:`RealtimeClock`, :class:`StepTimes`, :class:`RateMeter` |
+| :mod:`.warmup` | :func:`warm_up`: every numba kernel compiled or loaded before anything is timed |
 
 Nothing here imports ROS; attributes load on first use (:mod:`drill_sim._lazy`).
 """
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
     from .schedule import Schedule, Setpoint
     from .simulator import RUNTIME_KEYS, Simulator
     from .timing import RateMeter, RealtimeClock, StepTimes
+    from .warmup import WarmUp, warm_up
     from .watchdog import Watchdog, WatchdogAction
 
 __all__ = [
@@ -35,9 +37,11 @@ __all__ = [
     "Simulator",
     "Sink",
     "StepTimes",
+    "WarmUp",
     "Watchdog",
     "WatchdogAction",
     "run_headless",
+    "warm_up",
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
@@ -51,7 +55,9 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "Simulator": ".simulator",
     "Sink": ".run",
     "StepTimes": ".timing",
+    "WarmUp": ".warmup",
     "Watchdog": ".watchdog",
     "WatchdogAction": ".watchdog",
     "run_headless": ".run",
+    "warm_up": ".warmup",
 })

@@ -290,20 +290,6 @@ def _run_controlled(sim, case: Case, formation: list[tuple[float, dict[str, floa
         sim.advance(period)
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) every simulator kernel in this process.
-
-    Done once in the client before a local cluster starts, so that its workers load the
-    cached machine code instead of compiling it side by side.
-    """
-    from drill_sim.stepping.simulator import Simulator
-
-    sim = Simulator(from_mapping({"sections": [{"length": 100.0, "outer_diameter": 0.127, "inner_diameter": 0.076}],
-                                  "mesh": {"max_element_length": 25.0}}, "warm-up"))
-    sim.advance(0.02)
-    sim.step()
-
-
 def _plain(value: Any) -> Any:
     """A metric as JSON-safe plain data (NaN and inf: None)."""
     if isinstance(value, (bool, np.bool_)):

@@ -38,8 +38,9 @@ from typing import Any
 
 from drill_sim.errors import DrillSimError
 from drill_sim.shutdown import sigterm_as_interrupt
+from drill_sim.stepping.warmup import warm_up
 
-from .case import FINAL, LOST, OK, Case, run_case, warm_up
+from .case import FINAL, LOST, OK, Case, run_case
 from .spec import Sweep
 from .store import Store
 

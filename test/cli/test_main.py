@@ -200,3 +200,33 @@ def test_usage_errors_are_one_line_too(capsys) -> None:
 
 def test_recover_of_a_missing_bag(tmp_path: Path, capsys) -> None:
     _assert_one_line_error(_error(capsys, "bag", "recover", str(tmp_path / "none.mcap")), "no such recording")
+
+
+def test_warmup_says_what_it_compiled_or_loaded(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["warmup", "--config", str(ROOT / "config/default.yaml")]) == 0
+    out, err = capsys.readouterr()
+    line = out.strip()
+    assert line.startswith("numba kernels ") and ("loaded from the cache" in line or "compiled and cached" in line)
+    assert ("compiled" in line) == ("compiling the numba kernels" in err)  # announced exactly when it compiles
+
+
+def test_warmup_refuses_a_bad_rig_before_compiling_anything(capsys: pytest.CaptureFixture[str]) -> None:
+    _assert_one_line_error(_error(capsys, "warmup", "--set", "mesh.max_element_length=-1"), "mesh.max_element_length")
+    _assert_one_line_error(_error(capsys, "warmup", "now"), "unrecognized arguments: now")
+
+
+def test_run_no_record_prints_the_summary_and_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", *SHORT, "--duration", "0.2", "--no-record", "--no-progress"]) == 0
+    out, _ = capsys.readouterr()
+    assert "21 at 100 Hz" in out and "real-time factor" in out
+    assert [line.split()[-1] for line in out.splitlines() if line.startswith("output")] == ["-"]
+    assert list(tmp_path.iterdir()) == []  # no runs/ directory, no bag
+
+
+def test_run_no_record_with_a_recording_option_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _assert_one_line_error(_error(capsys, "run", "--no-record", "--out", str(tmp_path / "x.mcap")),
+                           "--out", "not allowed with argument --no-record")
+    _assert_one_line_error(_error(capsys, "run", "--no-record", "--overwrite"), "--overwrite has nothing to replace")
+    assert list(tmp_path.iterdir()) == []
