@@ -9,8 +9,10 @@ Figures, not assertions (targets live in the README, next to the figures this pr
   node-major matrix (half-bandwidth 11), measured in the same run: how close a whole step is
   to the linear algebra an implicit step cannot avoid;
 * ``drill-sim run`` of the default config with recording and with ``--no-record``, in turn
-  (twice each, the faster of each pair kept): both real-time factors, their ratio, the wall
-  time recording adds per output sample and the bag's size;
+  (three times each, the fastest of each kept: other load on the machine only ever slows a
+  run down): both real-time factors, their ratio, the same ratio in CPU time of this process
+  (what other load disturbs least), the wall time recording adds per output sample and the
+  bag's size;
 * time to the first step with a warm and with a cold numba cache (separate processes);
 * peak memory (resident set) of this process;
 * with ``--node``: the ROS 2 node in ``realtime`` mode (late steps per 10 000) and in ``fast``
@@ -22,6 +24,7 @@ stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-u
 
 from __future__ import annotations
 
+import math
 import os
 import resource
 import subprocess
@@ -57,12 +60,13 @@ class RecordingFigure:
     rtf_recording: float  # real-time factor of drill-sim run (its own figure: loop, bag open and close)
     rtf_no_record: float  # the same with --no-record
     ratio: float  # rtf_recording / rtf_no_record (the target: >= 0.85)
+    cpu_ratio: float  # the same in CPU seconds of this process (no-record CPU / recording CPU)
     per_sample_us: float  # wall time recording adds per output sample [µs]
     samples: int
     bag_mib: float  # size of the MCAP file [MiB]
 
 
-def measure_recording(base: config_module.Config, seconds: float, repeats: int = 2) -> RecordingFigure:
+def measure_recording(base: config_module.Config, seconds: float, repeats: int = 3) -> RecordingFigure:
     """``drill-sim run`` with and without recording, alternately, from the same initial state."""
     from drill_sim.io.recorder import BagRecorder
     from drill_sim.io.sink import BagSink
@@ -70,6 +74,7 @@ def measure_recording(base: config_module.Config, seconds: float, repeats: int =
 
     cfg = config_module.with_overrides(base, ["top_drive.initial_speed_cmd=9.0"])
     best: dict[bool, Any] = {}
+    cpu: dict[bool, float] = {}
     size = 0
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
@@ -79,7 +84,10 @@ def measure_recording(base: config_module.Config, seconds: float, repeats: int =
                     recorder = BagRecorder(os.path.join(tmp, f"run{i}.mcap"))
                     recorder.preflight()  # as drill-sim run does, before the simulator is built
                     sink = BagSink(recorder)
-                result = run_headless(Simulator(cfg), seconds, sink=sink, progress=False)
+                sim = Simulator(cfg)
+                started = time.process_time()
+                result = run_headless(sim, seconds, sink=sink, progress=False)
+                cpu[record] = min(cpu.get(record, math.inf), time.process_time() - started)
                 if record not in best or result.wall_time < best[record].wall_time:
                     best[record] = result
                 if sink is not None:
@@ -87,7 +95,7 @@ def measure_recording(base: config_module.Config, seconds: float, repeats: int =
     with_bag, without = best[True], best[False]
     samples = len(with_bag.samples)
     return RecordingFigure(seconds, with_bag.real_time_factor, without.real_time_factor,
-                           with_bag.real_time_factor / without.real_time_factor,
+                           with_bag.real_time_factor / without.real_time_factor, cpu[False] / cpu[True],
                            (with_bag.wall_time - without.wall_time) / samples * 1e6, samples, size / 2**20)
 
 
@@ -186,8 +194,8 @@ def report(figures: dict) -> str:
     lines += [
         "",
         f"recording      drill-sim run, {r['seconds']:g} s: RTF {r['rtf_recording']:.2f} recording, "
-        f"{r['rtf_no_record']:.2f} with --no-record ({100 * r['ratio']:.0f} %); {r['per_sample_us']:.0f} µs per "
-        f"sample ({r['samples']} samples, {r['bag_mib']:.1f} MiB)",
+        f"{r['rtf_no_record']:.2f} with --no-record ({100 * r['ratio']:.0f} %, in CPU time {100 * r['cpu_ratio']:.0f} %); "
+        f"{r['per_sample_us']:.0f} µs per sample ({r['samples']} samples, {r['bag_mib']:.1f} MiB)",
         f"exponent of step time vs elements: {figures['exponent']:.2f}",
         f"start-up to first step: warm cache {figures['startup_warm_s']:.2f} s, cold cache {figures['startup_cold_s']:.1f} s",
         f"peak memory: {figures['peak_memory_mib']:.0f} MiB",

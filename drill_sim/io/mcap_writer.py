@@ -4,8 +4,10 @@ Why not ``mcap.writer.Writer``: per message it builds a ``Message`` dataclass, m
 writes into a ``BytesIO`` and a tuple for the message index, about 10 µs; a recording writes
 nine messages per sample and 100 samples per simulated second, which at 10x real time was a
 quarter of the run's wall time. Here a message is one precompiled :mod:`struct` pack appended
-to the open chunk (a ``bytearray``) and two integers appended to its channel's index (an
-``array('Q')``): about 1 µs.
+to the open chunk (a ``bytearray``) and one to its channel's index: about 1 µs; and
+:meth:`McapWriter.add_rows` writes many samples' messages as one numpy record array, so that a
+recording can keep a second of samples and write them in one go (Python code interleaved
+with the simulator's numba kernels runs several times slower than in a loop of its own).
 
 Only the two records of the hot path are laid out here, from the MCAP specification
 (https://mcap.dev/spec): *Message* (opcode 0x05: channel id u16, sequence u32, log time u64,
@@ -28,12 +30,11 @@ caller's policy.
 from __future__ import annotations
 
 import struct
-import sys
 import zlib
-from array import array
 from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
 
+import numpy as np
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -55,8 +56,12 @@ MAGIC = b"\x89MCAP0\r\n"
 #: opcode, record length, channel id, sequence, log time, publish time (then the data)
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 _MESSAGE_FIXED = 2 + 4 + 8 + 8  # bytes of a message record's body before its data
+#: the same as a numpy record (for many messages at once)
+_HEAD_DTYPE = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                        ("log_time", "<u8"), ("publish_time", "<u8")])
 #: opcode, record length, channel id, byte length of the entries (then the entries)
 _INDEX_HEAD = struct.Struct("<BQHI")
+_INDEX_ENTRY = struct.Struct("<QQ")  # log time, offset of the message record in the chunk
 _FOOTER_CRC_HEAD = struct.Struct("<BQQQ")  # what the footer's CRC covers of the footer itself
 COMPRESSIONS = ("zstd", "lz4", "")
 
@@ -103,7 +108,7 @@ class McapWriter:
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._chunk = bytearray()  # the records of the chunk in progress
-        self._index: dict[int, array[int]] = {}  # channel id -> log time, offset, log time, offset, ...
+        self._index: dict[int, bytearray] = {}  # channel id -> (log time, offset) u64 pairs, little-endian
         self._chunk_start = self._chunk_end = 0  # log time span of the open chunk [ns]
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
@@ -141,7 +146,7 @@ class McapWriter:
 
     def add_messages(self, log_time: int, messages: Sequence[tuple[int, bytes]]) -> None:
         """Messages ``(channel id, data)`` all at ``log_time`` [ns] (also their publish time)."""
-        chunk, index, head = self._chunk, self._index, _MESSAGE_HEAD.pack
+        chunk, index, head, entry = self._chunk, self._index, _MESSAGE_HEAD.pack, _INDEX_ENTRY.pack
         first, before = not index, len(chunk)
         try:
             for channel_id, data in messages:
@@ -150,17 +155,52 @@ class McapWriter:
                 chunk += data  # after its head: a head that cannot be packed leaves the chunk whole
                 entries = index.get(channel_id)
                 if entries is None:
-                    entries = index[channel_id] = array("Q")
-                entries.append(log_time)
-                entries.append(offset)
+                    entries = index[channel_id] = bytearray()
+                entries += entry(log_time, offset)
         finally:  # the chunk's time span covers the messages that went in (all, or those before a bad one)
             if len(chunk) != before:
-                if first:
-                    self._chunk_start = self._chunk_end = log_time
-                elif log_time < self._chunk_start:
-                    self._chunk_start = log_time
-                elif log_time > self._chunk_end:
-                    self._chunk_end = log_time
+                self._span(log_time, log_time, first)
+
+    def add_rows(self, log_times: np.ndarray, columns: Sequence[tuple[int, np.ndarray]]) -> None:
+        """Many :meth:`add_messages` at once: row ``i`` is ``add_messages(log_times[i], [(c, m[i]) for c, m in columns])``.
+
+        ``columns`` are ``(channel id, (rows, bytes) uint8 matrix)``: each channel's messages of
+        one size. The records are built as one numpy record array, byte for byte what the
+        rows one by one would write, about 1 µs a row instead of 1 µs a message.
+        """
+        times = np.asarray(log_times, dtype=np.int64)
+        n = times.size
+        if n == 0 or not columns:
+            return
+        if times.min() < 0:
+            raise ValueError("log times must be >= 0 ns (MCAP stores them as uint64)")
+        layout = np.dtype([field for j, (_, data) in enumerate(columns)
+                           for field in ((f"h{j}", _HEAD_DTYPE), (f"d{j}", np.uint8, (data.shape[1],)))])
+        rows = np.empty(n, layout)
+        for j, (channel_id, data) in enumerate(columns):
+            head = rows[f"h{j}"]
+            head["opcode"], head["length"], head["channel"] = Opcode.MESSAGE, _MESSAGE_FIXED + data.shape[1], channel_id
+            head["sequence"], head["log_time"], head["publish_time"] = 0, times, times
+            rows[f"d{j}"] = data
+        head_offsets = [layout.fields[f"h{j}"][1] for j in range(len(columns))]  # type: ignore[index]  # a record dtype
+        first, base = not self._index, len(self._chunk)
+        self._chunk += rows.tobytes()
+        starts = base + np.arange(n, dtype=np.int64) * layout.itemsize
+        by_channel: dict[int, list[int]] = {}
+        for j, (channel_id, _) in enumerate(columns):
+            by_channel.setdefault(channel_id, []).append(head_offsets[j])
+        for channel_id, offsets in by_channel.items():  # in record order: row by row, column by column
+            entries = np.empty((n, len(offsets), 2), dtype="<u8")
+            entries[:, :, 0] = times[:, None]
+            entries[:, :, 1] = starts[:, None] + np.array(offsets)[None, :]
+            self._index.setdefault(channel_id, bytearray()).extend(entries.tobytes())
+        self._span(int(times.min()), int(times.max()), first)
+
+    def _span(self, low: int, high: int, first: bool) -> None:
+        if first:
+            self._chunk_start, self._chunk_end = low, high
+        else:
+            self._chunk_start, self._chunk_end = min(self._chunk_start, low), max(self._chunk_end, high)
 
     @property
     def pending(self) -> int:
@@ -181,10 +221,7 @@ class McapWriter:
         parts = [chunk]
         at = chunk_offset + len(chunk)
         for channel_id, entries in self._index.items():
-            if sys.byteorder != "little":
-                entries = array("Q", entries)
-                entries.byteswap()
-            body = entries.tobytes()
+            body = bytes(entries)
             index_offsets[channel_id] = at
             parts += [_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(body), channel_id, len(body)), body]
             at += _INDEX_HEAD.size + len(body)
@@ -196,7 +233,7 @@ class McapWriter:
             compression=self._compression, compressed_size=len(compressed), uncompressed_size=len(records),
         ))
         for channel_id, entries in self._index.items():
-            self._counts[channel_id] = self._counts.get(channel_id, 0) + len(entries) // 2
+            self._counts[channel_id] = self._counts.get(channel_id, 0) + len(entries) // _INDEX_ENTRY.size
         self._start_time = self._chunk_start if self._start_time is None else min(self._start_time, self._chunk_start)
         self._end_time = max(self._end_time, self._chunk_end)
         self._chunk = bytearray()

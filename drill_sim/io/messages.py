@@ -5,21 +5,22 @@ stock ROS 2 types, and the drill_sim_msgs types are added from the very .msg fil
 interface package builds from, so the bag's embedded schemas and a colcon-built
 ``drill_sim_msgs`` can never disagree.
 
-The recorder's hot path does not build message objects: :func:`serialize_outputs` packs the
-CDR of every output topic of a sample straight from the :class:`Outputs` with precompiled
-:mod:`struct` layouts (about 10 µs a sample against about 190 µs for building rosbags messages
-and calling ``serialize_cdr``). Every output message has a fixed layout once the station
-count is known (constant frame ids, float64/uint8/bool fields, one sequence of fixed-size
-structs), so a layout is a struct format with CDR's alignment padding written out; the
-result is byte-identical to :func:`serialize` of :func:`outputs_to_messages` (a test holds
-them to it over random samples), and :func:`outputs_to_messages` stays the definition of
-what each topic carries.
+The recorder's hot path builds no message objects: :func:`serialize_samples` writes the CDR
+of every output topic of a whole batch of :class:`Outputs` at once, as numpy record arrays
+(a few µs a sample, against about 190 µs for building rosbags messages and calling
+``serialize_cdr``). Every output message has a fixed layout once the station count is known
+(constant frame ids, float64/uint8/bool fields, one sequence of fixed-size structs), so a
+layout is a numpy structured dtype with CDR's alignment padding at its offsets; the result is
+byte-identical to :func:`serialize` of :func:`outputs_to_messages` (a test holds them to it
+over random samples), and :func:`outputs_to_messages` stays the definition of what each
+topic carries.
 """
 
 from __future__ import annotations
 
+import itertools
 import operator
-import struct
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
 
@@ -163,86 +164,145 @@ def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     return typestore().deserialize_cdr(data, msgtype)
 
 
-# -- fixed-layout CDR ------------------------------------------------------------------------
+# -- fixed-layout CDR, many samples at once --------------------------------------------------
 
-_ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little-endian, no options: what serialize_cdr writes first
-#: struct codes of the primitive fields of :data:`FIELD_DTYPES`
-_CODE = {np.float64: "d", np.uint8: "B", np.bool_: "?"}
+#: numpy dtype of the primitive fields of :data:`FIELD_DTYPES` in CDR (little-endian)
+_CDR_DTYPE = {np.float64: "<f8", np.uint8: "u1", np.bool_: "?"}
+_ENCAPSULATION = np.frombuffer(b"\x00\x01\x00\x00", dtype="V4")[0]  # CDR little-endian, no options
 
 
 class _Layout:
-    """A struct format for one fixed-layout CDR message, padding written out.
+    """The numpy record of one fixed-layout CDR message: named fields at CDR's offsets.
 
     CDR aligns each primitive to its own size, counted from the start of the body (after the
-    4-byte encapsulation header), so the padding depends only on the field sequence.
+    4-byte encapsulation header); the gaps are padding, zero in a zeroed array, as
+    ``serialize_cdr`` writes them.
     """
 
     def __init__(self) -> None:
-        self.format = "<4s"  # the encapsulation header
-        self.offset = 0
+        self.names: list[str] = ["encapsulation"]
+        self.formats: list[Any] = ["V4"]
+        self.offsets: list[int] = [0]
+        self.offset = 0  # within the body
 
-    def align(self, size: int) -> _Layout:
-        pad = -self.offset % size
-        if pad:
-            self.format += f"{pad}x"
-            self.offset += pad
-        return self
-
-    def add(self, code: str, count: int = 1) -> _Layout:
-        size = struct.calcsize(code)
-        self.align(size)
-        self.format += f"{count}{code}"
-        self.offset += size * count
+    def add(self, name: str, dtype: str, shape: tuple[int, ...] = (), align: int | None = None) -> _Layout:
+        base = np.dtype(dtype)
+        count = int(np.prod(shape)) if shape else 1
+        if count:  # an empty sequence's elements are not there to be aligned
+            self.offset += -self.offset % (align or base.itemsize)
+        self.names.append(name)
+        self.formats.append(np.dtype((base, shape)) if shape else base)
+        self.offsets.append(4 + self.offset)
+        self.offset += base.itemsize * count
         return self
 
     def header(self, frame_id: bytes) -> _Layout:
         """``std_msgs/Header``: stamp (int32 sec, uint32 nanosec), then the string (uint32 length with NUL, bytes, NUL)."""
-        self.add("i").add("I").add("I")
-        self.format += f"{len(frame_id) + 1}s"  # struct pads the bytes with the NUL
-        self.offset += len(frame_id) + 1
-        return self
+        return (self.add("sec", "<i4").add("nanosec", "<u4").add("frame_length", "<u4")
+                .add("frame_id", f"V{len(frame_id) + 1}", align=1))
 
-    def compile(self) -> struct.Struct:
-        return struct.Struct(self.format)
+    def dtype(self) -> np.dtype:
+        return np.dtype({"names": self.names, "formats": self.formats, "offsets": self.offsets,
+                         "itemsize": 4 + self.offset})
+
+
+def _drill_state_layout() -> _Layout:
+    layout = _Layout().header(b"")
+    for name in SCALAR_FIELDS:  # the fields after the header, in DrillState.msg order (a test checks it)
+        layout.add(name, _CDR_DTYPE[FIELD_DTYPES[name]])
+    return layout
 
 
 _WRENCH_FRAME = t.WRENCH_FRAME_ID.encode()
-_FLOAT64 = _Layout().add("d").compile()
-_DRILL_STATE_LAYOUT = _Layout().header(b"")
-for _name in SCALAR_FIELDS:  # the fields after the header, in DrillState.msg order (a test checks it)
-    _DRILL_STATE_LAYOUT.add(_CODE[FIELD_DTYPES[_name]])
-_DRILL_STATE = _DRILL_STATE_LAYOUT.compile()
-_WRENCH = _Layout().header(_WRENCH_FRAME).add("d", 6).compile()  # force x y z, torque x y z
+_DRILL_STATE = _drill_state_layout().dtype()
+_FLOAT64 = _Layout().add("data", "<f8").dtype()
+_WRENCH = _Layout().header(_WRENCH_FRAME).add("wrench", "<f8", (6,)).dtype()  # force x y z, torque x y z
+_SCALAR_INDEX = {name: i for i, name in enumerate(SCALAR_FIELDS)}
+_TIME_AND_SCALARS = operator.attrgetter("time", *SCALAR_FIELDS)
+_STATION_COLUMNS = operator.attrgetter(*STATION_FIELDS)
+_INT32 = (-(2**31), 2**31 - 1)
+_F8 = np.dtype("<f8")
 
 
 @lru_cache(maxsize=8)
-def _lateral_head(stations: int) -> struct.Struct:
-    """``LateralState`` up to its stations: header, sequence length, the padding before the first float64."""
-    layout = _Layout().header(b"").add("I")
-    if stations:  # no element, no alignment: an empty sequence ends the message
-        layout.align(8)
-    return layout.compile()
+def _lateral(stations: int) -> np.dtype:
+    """``LateralState`` with ``stations`` ``LateralStation`` (five float64 each)."""
+    return _Layout().header(b"").add("count", "<u4").add("stations", "<f8", (stations, len(STATION_FIELDS))).dtype()
 
 
-_SCALARS = operator.attrgetter(*SCALAR_FIELDS)
-_FLOAT64_VALUES = operator.attrgetter(*FLOAT64_FIELDS.values())
-_STATION_COLUMNS = operator.attrgetter(*STATION_FIELDS)
+def _f8_bytes(values: Any) -> bytes:
+    if type(values) is np.ndarray and values.dtype == _F8:
+        return values.tobytes()
+    return np.asarray(values, dtype=_F8).ravel().tobytes()
+
+
+def _stations(samples: Sequence[Outputs]) -> np.ndarray:
+    """``(samples, stations, 5)`` float64: each sample's stations, one after the other, fields in order."""
+    pieces = [_f8_bytes(column) for o in samples for column in _STATION_COLUMNS(o.lateral)]
+    size = len(pieces[0]) if pieces else 0
+    if any(len(piece) != size for piece in pieces):
+        raise ValueError("every lateral field of every sample needs one value per station, the same stations throughout")
+    flat = np.frombuffer(b"".join(pieces), dtype=_F8)
+    return flat.reshape(len(samples), len(STATION_FIELDS), size // 8).transpose(0, 2, 1)
+
+
+def _records(dtype: np.dtype, sec: np.ndarray, nanosec: np.ndarray, frame_id: bytes = b"") -> np.ndarray:
+    records = np.zeros(sec.size, dtype)
+    records["encapsulation"] = _ENCAPSULATION
+    if "sec" in (dtype.names or ()):
+        records["sec"], records["nanosec"] = sec, nanosec
+        records["frame_length"] = len(frame_id) + 1
+        records["frame_id"] = np.frombuffer(frame_id + b"\x00", dtype=f"V{len(frame_id) + 1}")[0]
+    return records
+
+
+def serialize_samples(samples: Sequence[Outputs]) -> tuple[np.ndarray, list[tuple[str, np.ndarray]]]:
+    """The CDR of every output topic for each of ``samples``, built with numpy in one pass.
+
+    Returns the log times [ns] (int64, one per sample) and, by relative topic name in the order
+    of ``OUTPUT_TOPICS``, a ``(samples, bytes)`` uint8 matrix whose row ``i`` is byte for byte
+    ``serialize(outputs_to_messages(samples[i])[name], msgtype)``. The samples must all have
+    the same number of stations (a run's do). A stamp beyond int32 seconds or a ``regime``
+    that is no uint8 raises ValueError (rosbags refuses both too).
+    """
+    n = len(samples)
+    rows = np.fromiter(itertools.chain.from_iterable(map(_TIME_AND_SCALARS, samples)), np.float64,
+                       n * (1 + len(SCALAR_FIELDS))).reshape(n, 1 + len(SCALAR_FIELDS))
+    scaled = rows[:, 0] * 1e9  # seconds_to_ns, vectorised: the same product, rounded half to even like round()
+    if n and not (np.isfinite(scaled).all() and np.abs(scaled).max() < 2.0**63):
+        raise ValueError("a sample time is not a finite number of seconds within int64 nanoseconds")
+    times = np.rint(scaled).astype(np.int64)
+    sec, nanosec = np.divmod(times, 1_000_000_000)
+    if n and (sec.min() < _INT32[0] or sec.max() > _INT32[1]):
+        raise ValueError(f"a stamp of {sec.min() if sec.min() < _INT32[0] else sec.max()} s does not fit "
+                         "the int32 seconds of builtin_interfaces/Time")
+    scalars = rows[:, 1:]
+    regime = scalars[:, _SCALAR_INDEX["regime"]]
+    if ((regime < 0) | (regime > 255) | (regime != np.floor(regime))).any():
+        raise ValueError("regime must be an integer in [0, 255] (uint8)")
+    stations = _stations(samples)
+
+    def column(name: str) -> np.ndarray:
+        return scalars[:, _SCALAR_INDEX[name]]
+
+    state = _records(_DRILL_STATE, sec, nanosec)
+    for name in SCALAR_FIELDS:
+        state[name] = column(name)
+    encoded = [(t.DRILL_STATE_TOPIC.name, state)]
+    for name, field_name in FLOAT64_FIELDS.items():
+        value = _records(_FLOAT64, sec, nanosec)
+        value["data"] = column(field_name)
+        encoded.append((name, value))
+    wrench = _records(_WRENCH, sec, nanosec, _WRENCH_FRAME)
+    wrench["wrench"][:, 2], wrench["wrench"][:, 5] = column("wob"), column("tob")
+    encoded.append((t.BIT_WRENCH.name, wrench))
+    lateral = _records(_lateral(stations.shape[1]), sec, nanosec)
+    lateral["count"], lateral["stations"] = stations.shape[1], stations
+    encoded.append((t.LATERAL_STATE_TOPIC.name, lateral))
+    return times, [(name, records.view(np.uint8).reshape(n, records.dtype.itemsize)) for name, records in encoded]
 
 
 def serialize_outputs(out: Outputs) -> list[tuple[str, bytes]]:
-    """The CDR of every output topic of ``out``, by relative topic name (order of ``OUTPUT_TOPICS``).
-
-    Byte-identical to ``serialize(outputs_to_messages(out)[name], msgtype)`` for each topic.
-    """
-    sec, nanosec = divmod(seconds_to_ns(out.time), 1_000_000_000)
-    columns = np.array(_STATION_COLUMNS(out.lateral), dtype="<f8").reshape(len(STATION_FIELDS), -1)
-    stations = columns.shape[1]
-    pack = _FLOAT64.pack
-    return [
-        (t.DRILL_STATE_TOPIC.name, _DRILL_STATE.pack(_ENCAPSULATION, sec, nanosec, 1, b"", *_SCALARS(out))),
-        *[(name, pack(_ENCAPSULATION, value)) for name, value in zip(FLOAT64_FIELDS, _FLOAT64_VALUES(out))],
-        (t.BIT_WRENCH.name, _WRENCH.pack(_ENCAPSULATION, sec, nanosec, len(_WRENCH_FRAME) + 1, _WRENCH_FRAME,
-                                         0.0, 0.0, out.wob, 0.0, 0.0, out.tob)),
-        (t.LATERAL_STATE_TOPIC.name,  # station after station: the transpose of the columns
-         _lateral_head(stations).pack(_ENCAPSULATION, sec, nanosec, 1, b"", stations) + columns.T.tobytes()),
-    ]
+    """The CDR of every output topic of one sample (:func:`serialize_samples` of one), by relative topic name."""
+    _, encoded = serialize_samples([out])
+    return [(name, rows[0].tobytes()) for name, rows in encoded]

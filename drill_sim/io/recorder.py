@@ -6,11 +6,15 @@ has no flush, so a killed run would lose minutes of simulation): a ``kill -9`` t
 most that second, and :func:`drill_sim.io.recover.recover` rebuilds a valid bag from what was
 flushed.
 
-Speed: a sample's nine output messages are packed as CDR straight from the
-:class:`Outputs` (:func:`~drill_sim.io.messages.serialize_outputs`) and appended to the chunk
-with one struct pack each (:class:`~drill_sim.io.mcap_writer.McapWriter`, whose files are
-byte-identical to ``mcap``'s writer's): about 25 µs a sample on this project's 2-core test
-machine, against about 280 µs through rosbags message objects and ``mcap``'s writer. Message
+Speed: samples are kept as they come and written in batches, at each flush (about once a
+wall second), after :data:`BATCH_SAMPLES` samples, or before any other message (so the
+records are in call order). A batch's CDR is built with numpy for all its samples at once
+(:func:`~drill_sim.io.messages.serialize_samples`) and framed as MCAP message records in one
+record array (:meth:`~drill_sim.io.mcap_writer.McapWriter.add_rows`, whose files are
+byte-identical to ``mcap``'s writer's). Python code interleaved with the simulator's numba
+kernels runs several times slower than the same code in a loop of its own (the kernels evict
+it from the CPU caches), so the batch costs a few µs a sample where encoding each sample as it
+came cost some 150 µs in a run (rosbags messages and ``mcap``'s writer: about 1 ms). Message
 types, schemas and type hashes still come from rosbags (:mod:`.messages`), so the file is what
 ``ros2 bag record`` would write: profile ``ros2``, ``ros2msg`` schemas, ``cdr`` messages,
 ``offered_qos_profiles`` and ``topic_type_hash`` channel metadata, a ``rosbag2`` metadata
@@ -46,17 +50,21 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import numpy as np
+
 from drill_sim.outputs import Outputs
 
 from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, serialized_metadata, write_metadata
 from .errors import BagError
 from .mcap_writer import McapWriter
-from .messages import diagnostics_msg, float64_msg, seconds_to_ns, serialize, serialize_outputs, string_msg
+from .messages import diagnostics_msg, float64_msg, seconds_to_ns, serialize, serialize_samples, string_msg
 from .messages import typestore
 
 #: Uncompressed bytes [B] after which a chunk is closed even before its flush is due (as mcap's default).
 CHUNK_SIZE = 1 << 20
+#: Samples kept before they are encoded and written in one go even if no flush is due yet.
+BATCH_SAMPLES = 1024
 
 
 def _library() -> str:
@@ -143,6 +151,7 @@ class BagRecorder:
         self._end_ns = 0
         self._last_flush = 0.0
         self._flushed: tuple[int, dict[str, int], int | None, int] = (0, {}, None, 0)  # offset, counts, start, end
+        self._pending: list[Outputs | tuple[int, list[tuple[str, bytes]]]] = []  # samples not yet encoded
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -219,19 +228,23 @@ class BagRecorder:
     def close(self) -> None:
         """Finish the MCAP (summary, indexes) and write ``metadata.yaml``. Idempotent."""
         with self._lock:
-            writer, self._writer = self._writer, None
+            writer = self._writer
             if writer is None:
                 return
             assert self._stream is not None
             try:
-                start = self._start_ns or 0
-                stats = list(self._stats.values())
-                writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata(
-                    self.paths.mcap.name, stats, start, self._end_ns)})
-                writer.finish()
-                if self.fsync:
-                    os.fsync(self._stream.fileno())
-                write_metadata(self.paths, stats, start, self._end_ns)
+                try:
+                    self._drain_locked()  # the samples kept so far
+                finally:  # even if one of them cannot be encoded: the file is finished
+                    self._writer = None
+                    start = self._start_ns or 0
+                    stats = list(self._stats.values())
+                    writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata(
+                        self.paths.mcap.name, stats, start, self._end_ns)})
+                    writer.finish()
+                    if self.fsync:
+                        os.fsync(self._stream.fileno())
+                    write_metadata(self.paths, stats, start, self._end_ns)
             except OSError as err:
                 self._salvage_locked(err)
             finally:
@@ -260,19 +273,24 @@ class BagRecorder:
             self._write_all_locked([(topic.name, data)], time_ns)
 
     def write_outputs(self, outputs: Outputs) -> None:
-        """One sample on every output topic, all stamped with ``outputs.time``."""
-        encoded = serialize_outputs(outputs)
+        """One sample on every output topic, all stamped with ``outputs.time``.
+
+        Kept with the samples since the last batch and written with them (see the module
+        docstring): at the next flush (about once a wall second), after :data:`BATCH_SAMPLES`
+        samples, or before any other message, so the file's record order is the call order.
+        """
         with self._lock:
-            self._write_all_locked(encoded, seconds_to_ns(outputs.time))
+            self._queue_locked(outputs, len(t.OUTPUT_TOPICS))
 
     def write_serialized(self, time_ns: int, messages: list[tuple[str, bytes]]) -> None:
         """Messages already in CDR (e.g. by ``rclpy.serialization.serialize_message``), by topic name.
 
         The ROS node serialises what it publishes once, in C, instead of twice: the cheapest
-        way to record at the publish rate.
+        way to record at the publish rate. Batched like :meth:`write_outputs`.
         """
+        named = [(t.topic(name).name, data) for name, data in messages]
         with self._lock:
-            self._write_all_locked([(t.topic(name).name, data) for name, data in messages], time_ns)
+            self._queue_locked((time_ns, named), len(named))
 
     def write_command(self, topic: str | t.Topic, time_s: float, value: float) -> None:
         """A command received on one of :data:`~drill_sim.io.topics.INPUT_TOPICS`."""
@@ -301,12 +319,29 @@ class BagRecorder:
 
     # -- internals -------------------------------------------------------------------------
 
+    def _queue_locked(self, item: Outputs | tuple[int, list[tuple[str, bytes]]], messages: int) -> None:
+        if self.failure is not None:
+            self.dropped += messages
+            return
+        if self._writer is None:
+            raise BagError(f"{self.paths.directory}: recorder is not open")
+        self._pending.append(item)
+        due = self._clock() - self._last_flush >= self.flush_interval_s
+        if due or len(self._pending) >= BATCH_SAMPLES:
+            try:
+                self._drain_locked()
+                if due or self._writer.pending >= CHUNK_SIZE:
+                    self._flush_locked()
+            except OSError as err:
+                self._salvage_locked(err)
+
     def _write_all_locked(self, messages: list[tuple[str, bytes]], time_ns: int) -> None:
-        """Write, then flush if due; after a failure only count what is dropped."""
+        """Write (after the batch so far), then flush if due; after a failure only count what is dropped."""
         if self.failure is not None:
             self.dropped += len(messages)
             return
         try:
+            self._drain_locked()
             self._write_locked(messages, time_ns)
             writer = self._writer
             if writer is not None and (self._clock() - self._last_flush >= self.flush_interval_s
@@ -326,9 +361,40 @@ class BagRecorder:
         self._start_ns = time_ns if self._start_ns is None else min(self._start_ns, time_ns)
         self._end_ns = max(self._end_ns, time_ns)
 
+    def _drain_locked(self) -> None:
+        """Encode and add the samples kept so far: runs of samples with one station count in one go."""
+        pending, self._pending = self._pending, []
+        i = 0
+        while i < len(pending):
+            item = pending[i]
+            if not isinstance(item, Outputs):
+                self._write_locked(item[1], item[0])
+                i += 1
+                continue
+            run = [item]
+            stations = np.size(item.lateral.y)
+            for following in pending[i + 1:]:
+                if not isinstance(following, Outputs) or np.size(following.lateral.y) != stations:
+                    break
+                run.append(following)
+            self._write_samples_locked(run)
+            i += len(run)
+
+    def _write_samples_locked(self, samples: list[Outputs]) -> None:
+        if self._writer is None:
+            raise BagError(f"{self.paths.directory}: recorder is not open")
+        times, encoded = serialize_samples(samples)
+        self._writer.add_rows(times, [(self._channels[name], rows) for name, rows in encoded])
+        for name, _ in encoded:
+            self._stats[name].message_count += len(samples)
+        low, high = int(times.min()), int(times.max())
+        self._start_ns = low if self._start_ns is None else min(self._start_ns, low)
+        self._end_ns = max(self._end_ns, high)
+
     def _flush_locked(self) -> None:
         if self._writer is None or self._stream is None:
             return
+        self._drain_locked()
         self._writer.flush()
         if self.fsync:
             os.fsync(self._stream.fileno())
@@ -346,6 +412,8 @@ class BagRecorder:
         from .recover import finish_in_place
 
         self._writer = None
+        self.dropped += sum(len(t.OUTPUT_TOPICS) if isinstance(item, Outputs) else len(item[1]) for item in self._pending)
+        self._pending = []
         offset, counts, start, end = self._flushed
         reach = f"t = {end * 1e-9:.3f} s" if start is not None else "its start (no message was flushed)"
         outcome = f"the bag is readable up to {reach}"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -84,3 +85,42 @@ def test_a_stamp_that_does_not_fit_leaves_the_chunk_consistent() -> None:
 def test_unknown_compression_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown MCAP chunk compression 'brotli'"):
         McapWriter(io.BytesIO(), "brotli")
+
+
+@st.composite
+def _row_batches(draw: st.DrawFn) -> tuple[list[int], list[tuple[int, np.ndarray]]]:
+    n = draw(st.integers(1, 8))
+    times = draw(st.lists(st.integers(0, 2**62), min_size=n, max_size=n))
+    sizes = draw(st.lists(st.tuples(st.integers(1, 4), st.integers(0, 40)), min_size=1, max_size=5))  # channel, size
+    columns = [(channel, np.frombuffer(draw(st.binary(min_size=n * size, max_size=n * size)), np.uint8).reshape(n, size))
+               for channel, size in sizes]
+    return times, columns
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(_row_batches(), min_size=1, max_size=4), st.sampled_from(sorted(_COMPRESSIONS)))
+def test_rows_at_once_are_the_rows_one_by_one(batches: list, compression: str) -> None:
+    files = []
+    for at_once in (True, False):
+        stream = io.BytesIO()
+        w = McapWriter(stream, compression)
+        w.start(profile="ros2", library="test")
+        for i in range(4):
+            w.register_channel(topic=f"/t{i}", message_encoding="cdr", schema_id=0, metadata={})
+        for times, columns in batches:
+            if at_once:
+                w.add_rows(np.array(times), columns)
+            else:
+                for i, time in enumerate(times):
+                    w.add_messages(time, [(channel, data[i].tobytes()) for channel, data in columns])
+            assert w.pending > 0
+        w.finish()
+        files.append(stream.getvalue())
+    assert files[0] == files[1]
+
+
+def test_rows_refuse_a_negative_time() -> None:
+    w = McapWriter(io.BytesIO(), "")
+    with pytest.raises(ValueError, match=">= 0 ns"):
+        w.add_rows(np.array([5, -1]), [(1, np.zeros((2, 3), np.uint8))])
+    assert w.pending == 0

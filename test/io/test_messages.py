@@ -4,6 +4,7 @@ the recorder's fixed-layout CDR is byte-identical to rosbags'."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import struct
 import xml.etree.ElementTree as ET
 
@@ -19,8 +20,10 @@ from drill_sim.io.messages import (
     drill_state_msg,
     lateral_state_msg,
     outputs_to_messages,
+    seconds_to_ns,
     serialize,
     serialize_outputs,
+    serialize_samples,
 )
 from drill_sim.io.resources import msg_dir
 from drill_sim.outputs import SCALAR_FIELDS, STATION_FIELDS, BitRegime, LateralStations, Outputs
@@ -99,9 +102,26 @@ def test_fixed_layout_cdr_refuses_what_rosbags_refuses() -> None:
     ragged = dataclasses.replace(out, lateral=dataclasses.replace(out.lateral, y=np.zeros(3)))
     with pytest.raises(ValueError):
         lateral_state_msg(ragged)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="one value per station"):
         serialize_outputs(ragged)
-    with pytest.raises(struct.error):  # a stamp beyond int32 seconds: rosbags raises the same
-        serialize_outputs(dataclasses.replace(out, time=-3.0e9))
+    with pytest.raises(ValueError, match="one value per station"):  # a batch whose station count changes
+        serialize_samples([out, make_outputs(2, n_stations=5)])
+    late = dataclasses.replace(out, time=-3.0e9)  # a stamp beyond int32 seconds
     with pytest.raises(struct.error):
-        serialize(drill_state_msg(dataclasses.replace(out, time=-3.0e9)), topics.DRILL_STATE)
+        serialize(drill_state_msg(late), topics.DRILL_STATE)
+    with pytest.raises(ValueError, match="does not fit the int32 seconds"):
+        serialize_outputs(late)
+    with pytest.raises(ValueError, match="not a finite number of seconds"):
+        serialize_outputs(dataclasses.replace(out, time=math.inf))
+    with pytest.raises(ValueError, match="uint8"):
+        serialize_outputs(dataclasses.replace(out, regime=300))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(_samples(), min_size=1, max_size=6).map(
+    lambda batch: [dataclasses.replace(s, lateral=batch[0].lateral) for s in batch]))  # one station count
+def test_a_batch_is_its_samples_one_by_one(batch: list[Outputs]) -> None:
+    times, encoded = serialize_samples(batch)
+    assert times.tolist() == [seconds_to_ns(s.time) for s in batch]
+    for i, sample in enumerate(batch):
+        assert [(name, rows[i].tobytes()) for name, rows in encoded] == serialize_outputs(sample)
