@@ -10,7 +10,7 @@ Figures, not assertions (targets live in the README, next to the figures this pr
   to the linear algebra an implicit step cannot avoid;
 * ``drill-sim run`` of the default config with recording and with ``--no-record``, in turn
   (three times each, the fastest of each kept: other load on the machine only ever slows a
-  run down): both real-time factors, their ratio, the same ratio in CPU time of this process
+  run down): both real-time factors, their ratio, the same ratio in CPU time of the run's thread
   (what other load disturbs least), the wall time recording adds per output sample and the
   bag's size;
 * time to the first step with a warm and with a cold numba cache (separate processes);
@@ -60,7 +60,7 @@ class RecordingFigure:
     rtf_recording: float  # real-time factor of drill-sim run (its own figure: loop, bag open and close)
     rtf_no_record: float  # the same with --no-record
     ratio: float  # rtf_recording / rtf_no_record (the target: >= 0.85)
-    cpu_ratio: float  # the same in CPU seconds of this process (no-record CPU / recording CPU)
+    cpu_ratio: float  # the same in CPU seconds of the run's thread (no-record CPU / recording CPU)
     per_sample_us: float  # wall time recording adds per output sample [µs]
     samples: int
     bag_mib: float  # size of the MCAP file [MiB]
@@ -85,9 +85,9 @@ def measure_recording(base: config_module.Config, seconds: float, repeats: int =
                     recorder.preflight()  # as drill-sim run does, before the simulator is built
                     sink = BagSink(recorder)
                 sim = Simulator(cfg)
-                started = time.process_time()
+                started = time.thread_time()
                 result = run_headless(sim, seconds, sink=sink, progress=False)
-                cpu[record] = min(cpu.get(record, math.inf), time.process_time() - started)
+                cpu[record] = min(cpu.get(record, math.inf), time.thread_time() - started)
                 if record not in best or result.wall_time < best[record].wall_time:
                     best[record] = result
                 if sink is not None:

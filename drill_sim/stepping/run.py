@@ -19,6 +19,7 @@ stays a valid bag) and is re-raised.
 from __future__ import annotations
 
 import math
+import operator
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -86,22 +87,42 @@ class Samples:
 
 
 class _SampleBuffer:
-    """Preallocated columns filled one :class:`Outputs` at a time."""
+    """Preallocated columns, filled :data:`_BLOCK` samples at a time.
+
+    Each sample is kept as the tuple of its scalars (one C-level getter call) and a block of
+    them is written into the columns in one numpy operation: per sample, a cell assignment
+    for every field, interleaved with the simulator's kernels, cost about 25 µs.
+    """
 
     def __init__(self, capacity: int) -> None:
         self.count = 0
         self.columns = {name: np.zeros(capacity, dtype=dtype) for name, dtype in FIELD_DTYPES.items()}
+        self._rows: list[tuple[object, ...]] = []
 
     def add(self, out: Outputs) -> None:
-        i = self.count
-        if i == self.columns["time"].size:  # cannot happen with the exact capacity; grow rather than fail
-            self.columns = {k: np.resize(v, max(1, 2 * v.size)) for k, v in self.columns.items()}
-        for name, column in self.columns.items():
-            column[i] = getattr(out, name)
-        self.count += 1
+        self._rows.append(_ROW(out))
+        if len(self._rows) >= _BLOCK:
+            self._fold()
+
+    def _fold(self) -> None:
+        if not self._rows:
+            return
+        block = np.array(self._rows, dtype=np.float64).reshape(len(self._rows), len(self.columns))
+        i, n = self.count, len(self._rows)
+        if i + n > self.columns["time"].size:  # cannot happen with the exact capacity; grow rather than fail
+            self.columns = {k: np.resize(v, max(i + n, 2 * v.size)) for k, v in self.columns.items()}
+        for k, column in enumerate(self.columns.values()):
+            column[i : i + n] = block[:, k]  # uint8 regime and bool stuck are exact in float64
+        self.count += n
+        self._rows = []
 
     def freeze(self) -> Samples:
+        self._fold()
         return Samples({k: v[: self.count].copy() for k, v in self.columns.items()})
+
+
+_BLOCK = 1024  # samples per fold
+_ROW = operator.attrgetter(*FIELD_DTYPES)
 
 
 @dataclass(frozen=True)
