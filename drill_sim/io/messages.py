@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import operator
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -56,6 +56,14 @@ def typestore() -> Typestore:
         types.update(get_types_from_msg(path.read_text(encoding="utf-8"), name))
     store.register(types)
     return store
+
+
+@cache
+def schema(msgtype: str) -> tuple[bytes, str]:
+    """The ``ros2msg`` schema text and the RIHS01 type hash of ``msgtype``, as ``ros2 bag record`` stores them."""
+    store = typestore()
+    msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return msgdef.encode(), store.hash_rihs01(msgtype)
 
 
 def seconds_to_ns(time_s: float) -> int:

@@ -58,8 +58,7 @@ from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, serialized_metadata, write_metadata
 from .errors import BagError
 from .mcap_writer import McapWriter
-from .messages import diagnostics_msg, float64_msg, seconds_to_ns, serialize, serialize_samples, string_msg
-from .messages import typestore
+from .messages import diagnostics_msg, float64_msg, schema, seconds_to_ns, serialize, serialize_samples, string_msg
 
 #: Uncompressed bytes [B] after which a chunk is closed even before its flush is due (as mcap's default).
 CHUNK_SIZE = 1 << 20
@@ -162,8 +161,8 @@ class BagRecorder:
         path (``/proc/x``, a path under a file, a read-only file system) or an existing bag
         (without ``overwrite``) fails before a run starts instead of after its set-up.
         ``hint`` is appended to the existing-bag message (e.g. "; pass --overwrite").
-        Also loads the message types (a quarter of a second, once per process), so that
-        :meth:`open` at the start of a run costs milliseconds.
+        Also loads the message types and their schemas (a quarter of a second, once per
+        process), so that :meth:`open` at the start of a run costs about a millisecond.
         """
         directory = self.paths.directory
         try:
@@ -177,7 +176,8 @@ class BagRecorder:
             probe.unlink()
         except OSError as err:
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
-        typestore()
+        for topic in t.ALL_TOPICS:
+            schema(topic.msgtype)
 
     def open(self) -> BagRecorder:
         """Create the bag directory and MCAP file and declare every topic of :mod:`.topics`."""
@@ -199,16 +199,12 @@ class BagRecorder:
         writer = McapWriter(self._stream, self._compression)
         try:
             writer.start(profile="ros2", library=_library())  # the first bytes: a full disk shows here
-            store = typestore()
             schema_ids: dict[str, int] = {}
             for topic in t.ALL_TOPICS:
+                msgdef, type_hash = schema(topic.msgtype)
                 if topic.msgtype not in schema_ids:
-                    msgdef, _ = store.generate_msgdef(topic.msgtype, ros_version=2)
-                    schema_ids[topic.msgtype] = writer.register_schema(
-                        name=topic.msgtype, encoding="ros2msg", data=msgdef.encode()
-                    )
+                    schema_ids[topic.msgtype] = writer.register_schema(name=topic.msgtype, encoding="ros2msg", data=msgdef)
                 name = t.qualify(topic.name, self.namespace)
-                type_hash = store.hash_rihs01(topic.msgtype)
                 qos = qos_yaml(topic.latched, topic.depth)
                 self._channels[topic.name] = writer.register_channel(
                     topic=name,
