@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import operator
+import struct
 from collections.abc import Sequence
 from functools import cache, lru_cache
 from typing import Any
@@ -176,7 +177,8 @@ def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
 
 #: numpy dtype of the primitive fields of :data:`FIELD_DTYPES` in CDR (little-endian)
 _CDR_DTYPE = {np.float64: "<f8", np.uint8: "u1", np.bool_: "?"}
-_ENCAPSULATION = np.frombuffer(b"\x00\x01\x00\x00", dtype="V4")[0]  # CDR little-endian, no options
+_ENCAPSULATION_BYTES = b"\x00\x01\x00\x00"  # CDR little-endian, no options
+_ENCAPSULATION = np.frombuffer(_ENCAPSULATION_BYTES, dtype="V4")[0]
 
 
 class _Layout:
@@ -308,6 +310,14 @@ def serialize_samples(samples: Sequence[Outputs]) -> tuple[np.ndarray, list[tupl
     lateral["count"], lateral["stations"] = stations.shape[1], stations
     encoded.append((t.LATERAL_STATE_TOPIC.name, lateral))
     return times, [(name, records.view(np.uint8).reshape(n, records.dtype.itemsize)) for name, records in encoded]
+
+
+_FLOAT64_STRUCT = struct.Struct("<4sd")  # _FLOAT64 as a struct, for one message at a time
+
+
+def float64_cdr(value: float) -> bytes:
+    """The CDR of ``std_msgs/Float64`` (``serialize(float64_msg(value), FLOAT64)``, 100x faster: commands of a ramp)."""
+    return _FLOAT64_STRUCT.pack(_ENCAPSULATION_BYTES, float(value))
 
 
 def serialize_outputs(out: Outputs) -> list[tuple[str, bytes]]:

@@ -58,12 +58,14 @@ from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, serialized_metadata, write_metadata
 from .errors import BagError
 from .mcap_writer import McapWriter
-from .messages import diagnostics_msg, float64_msg, schema, seconds_to_ns, serialize, serialize_samples, string_msg
+from .messages import diagnostics_msg, float64_cdr, schema, seconds_to_ns, serialize, serialize_samples, string_msg
 
 #: Uncompressed bytes [B] after which a chunk is closed even before its flush is due (as mcap's default).
 CHUNK_SIZE = 1 << 20
-#: Samples kept before they are encoded and written in one go even if no flush is due yet.
+#: Samples (and commands) kept before they are encoded and written in one go even if no flush is due yet.
 BATCH_SAMPLES = 1024
+#: Consecutive samples from which one record array is cheaper than message after message.
+ROWS_AT_ONCE = 8
 
 
 def _library() -> str:
@@ -291,9 +293,12 @@ class BagRecorder:
     def write_command(self, topic: str | t.Topic, time_s: float, value: float) -> None:
         """A command received on one of :data:`~drill_sim.io.topics.INPUT_TOPICS`."""
         name = topic.name if isinstance(topic, t.Topic) else topic
-        if t.topic(name).direction is not t.Direction.INPUT:
+        topic_ = t.topic(name)
+        if topic_.direction is not t.Direction.INPUT:
             raise ValueError(f"{name!r} is not a command topic")
-        self.write_message(name, seconds_to_ns(time_s), float64_msg(value))
+        time_ns, data = seconds_to_ns(time_s), float64_cdr(value)  # a ramp sends one per time step
+        with self._lock:
+            self._queue_locked((time_ns, [(topic_.name, data)]), 1)
 
     def write_config(self, yaml_text: str, time_s: float = 0.0) -> None:
         """The resolved configuration, once; flushed at once so even a crash keeps it."""
@@ -358,34 +363,54 @@ class BagRecorder:
         self._end_ns = max(self._end_ns, time_ns)
 
     def _drain_locked(self) -> None:
-        """Encode and add the samples kept so far: runs of samples with one station count in one go."""
+        """Write what was kept, in call order; the samples' CDR built for all of them at once."""
         pending, self._pending = self._pending, []
-        i = 0
-        while i < len(pending):
-            item = pending[i]
-            if not isinstance(item, Outputs):
-                self._write_locked(item[1], item[0])
-                i += 1
+        samples = [item for item in pending if isinstance(item, Outputs)]
+        batches = self._encode(samples)  # one per run of samples with the same station count
+        where = [(b, row) for b, (times, _) in enumerate(batches) for row in range(times.size)]
+        run: list[tuple[int, int]] = []  # (batch, row) of consecutive samples, to write together
+        k = 0
+        for item in pending:
+            if isinstance(item, Outputs):
+                if run and where[k][0] != run[0][0]:
+                    self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
+                    run = []
+                run.append(where[k])
+                k += 1
                 continue
-            run = [item]
-            stations = np.size(item.lateral.y)
-            for following in pending[i + 1:]:
-                if not isinstance(following, Outputs) or np.size(following.lateral.y) != stations:
-                    break
-                run.append(following)
-            self._write_samples_locked(run)
-            i += len(run)
+            if run:
+                self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
+                run = []
+            self._write_locked(item[1], item[0])
+        if run:
+            self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
 
-    def _write_samples_locked(self, samples: list[Outputs]) -> None:
+    @staticmethod
+    def _encode(samples: list[Outputs]) -> list[tuple[np.ndarray, list[tuple[str, np.ndarray]]]]:
+        batches = []
+        start = 0
+        for i in range(1, len(samples) + 1):
+            if i == len(samples) or np.size(samples[i].lateral.y) != np.size(samples[start].lateral.y):
+                batches.append(serialize_samples(samples[start:i]))
+                start = i
+        return batches
+
+    def _write_rows_locked(self, batch: tuple[np.ndarray, list[tuple[str, np.ndarray]]], low: int, high: int) -> None:
+        """Rows ``low:high`` of an encoded batch: a long run as one record array, a short one message by message."""
         if self._writer is None:
             raise BagError(f"{self.paths.directory}: recorder is not open")
-        times, encoded = serialize_samples(samples)
-        self._writer.add_rows(times, [(self._channels[name], rows) for name, rows in encoded])
+        times, encoded = batch
+        columns = [(self._channels[name], rows[low:high]) for name, rows in encoded]
+        if high - low >= ROWS_AT_ONCE:
+            self._writer.add_rows(times[low:high], columns)
+        else:  # a record array costs more to set up than a few messages one by one (commands in between)
+            for row in range(high - low):
+                self._writer.add_messages(int(times[low + row]), [(cid, rows[row].tobytes()) for cid, rows in columns])
         for name, _ in encoded:
-            self._stats[name].message_count += len(samples)
-        low, high = int(times.min()), int(times.max())
-        self._start_ns = low if self._start_ns is None else min(self._start_ns, low)
-        self._end_ns = max(self._end_ns, high)
+            self._stats[name].message_count += high - low
+        first, last = int(times[low:high].min()), int(times[low:high].max())
+        self._start_ns = first if self._start_ns is None else min(self._start_ns, first)
+        self._end_ns = max(self._end_ns, last)
 
     def _flush_locked(self) -> None:
         if self._writer is None or self._stream is None:

@@ -18,6 +18,8 @@ from drill_sim.io import topics
 from drill_sim.io.messages import (
     deserialize,
     drill_state_msg,
+    float64_cdr,
+    float64_msg,
     lateral_state_msg,
     outputs_to_messages,
     seconds_to_ns,
@@ -125,3 +127,9 @@ def test_a_batch_is_its_samples_one_by_one(batch: list[Outputs]) -> None:
     assert times.tolist() == [seconds_to_ns(s.time) for s in batch]
     for i, sample in enumerate(batch):
         assert [(name, rows[i].tobytes()) for name, rows in encoded] == serialize_outputs(sample)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=True) | st.integers(-(2**53), 2**53))
+def test_float64_cdr_is_byte_identical_to_rosbags(value: float) -> None:
+    assert float64_cdr(value) == serialize(float64_msg(value), topics.FLOAT64)

@@ -178,18 +178,18 @@ def test_samples_written_in_batches_keep_the_call_order_with_other_messages(tmp_
     from drill_sim.io import recorder as recorder_module
     from drill_sim.io.messages import serialize_outputs
 
-    monkeypatch.setattr(recorder_module, "BATCH_SAMPLES", 7)  # batches end mid-run, not only at flushes
+    monkeypatch.setattr(recorder_module, "BATCH_SAMPLES", 30)  # batches end mid-run, not only at flushes
 
     def record(path: Path, batched: bool) -> bytes:
         with BagRecorder(path, flush_interval_s=1e9, clock=lambda: 0.0) as rec:
             rec.write_config(CONFIG)
-            for i in range(40):
+            for i in range(70):
                 sample = make_outputs(i)
                 if batched:
                     rec.write_outputs(sample)
                 else:  # one message at a time, as the node writes what it published
                     rec.write_serialized(round(sample.time * 1e9), serialize_outputs(sample))
-                if i % 9 == 4:
+                if i % 9 == 4 or 50 <= i < 60:  # long runs of samples (one record array), then a ramp
                     rec.write_command(topics.HOOK_LOAD_CMD, sample.time, 1e5 + i)
                 if i == 25:
                     rec.flush()
@@ -201,7 +201,7 @@ def test_samples_written_in_batches_keep_the_call_order_with_other_messages(tmp_
     topic = {r.id: r.topic for r in records if isinstance(r, Channel)}
     order = [(topic[r.channel_id], r.log_time) for r in records if isinstance(r, Message)]
     commands = [i for i, (name, _) in enumerate(order) if name == "/hook_load_cmd"]
-    assert len(commands) == 4  # at samples 4, 13, 22, 31
+    assert len(commands) == 17  # at samples 4, 13, 22, 31, 40, 49, 50..59, 67
     for i in commands:  # each command between the sample it followed and the next one
         assert order[i - 1][0] == "/lateral/state" and order[i + 1][0] == "/drill/state"
         assert order[i - 1][1] == order[i][1] < order[i + 1][1]
