@@ -1,9 +1,9 @@
-"""The MCAP writer behind :class:`~drill_sim.io.recorder.BagRecorder`: one call per sample.
+"""The MCAP writer behind :class:`~drill_sim.io.recorder.BagRecorder`: many samples in one call.
 
 Why not ``mcap.writer.Writer``: per message it builds a ``Message`` dataclass, makes six small
-writes into a ``BytesIO`` and a tuple for the message index, about 10 µs; a recording writes
-nine messages per sample and 100 samples per simulated second, which at 10x real time was a
-quarter of the run's wall time. Here a message is one precompiled :mod:`struct` pack appended
+writes into a ``BytesIO`` and a tuple for the message index, about 10 µs in a loop of its own
+and several times that between the simulator's steps; a recording writes nine messages per
+sample, 100 samples per simulated second. Here a message is one precompiled :mod:`struct` pack appended
 to the open chunk (a ``bytearray``) and one to its channel's index: about 1 µs; and
 :meth:`McapWriter.add_rows` writes many samples' messages as one numpy record array, so that a
 recording can keep a second of samples and write them in one go (Python code interleaved

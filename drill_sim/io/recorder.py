@@ -13,8 +13,9 @@ records are in call order). A batch's CDR is built with numpy for all its sample
 record array (:meth:`~drill_sim.io.mcap_writer.McapWriter.add_rows`, whose files are
 byte-identical to ``mcap``'s writer's). Python code interleaved with the simulator's numba
 kernels runs several times slower than the same code in a loop of its own (the kernels evict
-it from the CPU caches), so the batch costs a few µs a sample where encoding each sample as it
-came cost some 150 µs in a run (rosbags messages and ``mcap``'s writer: about 1 ms). Message
+it from the CPU caches), so the batch costs some 15-70 µs a sample with compression where
+encoding each sample as it came cost about 150 µs in a run (rosbags messages and ``mcap``'s
+writer: about 600 µs). Message
 types, schemas and type hashes still come from rosbags (:mod:`.messages`), so the file is what
 ``ros2 bag record`` would write: profile ``ros2``, ``ros2msg`` schemas, ``cdr`` messages,
 ``offered_qos_profiles`` and ``topic_type_hash`` channel metadata, a ``rosbag2`` metadata
