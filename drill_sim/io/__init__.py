@@ -3,8 +3,9 @@
 | module | holds |
 | --- | --- |
 | :mod:`.topics` | every topic name and message type, once |
-| :mod:`.messages` | the rosbags typestore (stock types + ``msg_defs/msg``); :class:`~drill_sim.outputs.Outputs` -> messages |
-| :mod:`.recorder` | :class:`BagRecorder`: crash-safe MCAP writing |
+| :mod:`.messages` | the rosbags typestore (stock types + ``msg_defs/msg``); :class:`~drill_sim.outputs.Outputs` -> messages, and -> CDR for many at once |
+| :mod:`.recorder` | :class:`BagRecorder`: crash-safe MCAP writing, samples in batches |
+| :mod:`.mcap_writer` | the recorder's MCAP writer: many samples' message records in one numpy array |
 | :mod:`.sink` | :class:`BagSink`: a headless run's :class:`~drill_sim.stepping.run.Sink` onto a recorder |
 | :mod:`.reader` | :func:`read_bag`: a bag as numpy arrays per topic |
 | :mod:`.recover` | :func:`recover`: repair of a recording cut short |
