@@ -1,15 +1,25 @@
-"""Record a run as a rosbag2 directory with MCAP storage, safe against crashes.
+"""Record a run as a rosbag2 directory with MCAP storage, safe against crashes, at full speed.
 
-Why the ``mcap`` library's writer and not ``rosbags.rosbag2.Writer``: rosbags closes a chunk
-only every 1 MiB and has no flush, so a killed run would lose everything since the last MiB
-(at a few kB per sample, minutes of simulation). ``mcap.writer.Writer.flush()`` closes the
-chunk in progress and pushes it to the OS, so :class:`BagRecorder` calls it about once per
-second of *wall* time: a ``kill -9`` then loses at most that second, and
-:func:`drill_sim.io.recover.recover` rebuilds a valid bag from what was flushed. Message
-types, schemas and CDR encoding still come from rosbags (:mod:`.messages`), so the file is
-exactly what ``ros2 bag record`` would write: profile ``ros2``, ``ros2msg`` schemas, ``cdr``
-messages, ``offered_qos_profiles`` and ``topic_type_hash`` channel metadata, a ``rosbag2``
-metadata record and ``metadata.yaml``.
+Crash safety: :class:`BagRecorder` closes the chunk in progress and hands it to the OS about
+once per second of *wall* time (``rosbags.rosbag2.Writer`` closes a chunk only every 1 MiB and
+has no flush, so a killed run would lose minutes of simulation): a ``kill -9`` then loses at
+most that second, and :func:`drill_sim.io.recover.recover` rebuilds a valid bag from what was
+flushed.
+
+Speed: samples are kept as they come and written in batches, at each flush (about once a
+wall second), after :data:`BATCH_SAMPLES` samples, or before any other message (so the
+records are in call order). A batch's CDR is built with numpy for all its samples at once
+(:func:`~drill_sim.io.messages.serialize_samples`) and framed as MCAP message records in one
+record array (:meth:`~drill_sim.io.mcap_writer.McapWriter.add_rows`, whose files are
+byte-identical to ``mcap``'s writer's). Python code interleaved with the simulator's numba
+kernels runs several times slower than the same code in a loop of its own (the kernels evict
+it from the CPU caches), so the batch costs some 15-70 µs a sample with compression where
+encoding each sample as it came cost about 150 µs in a run (rosbags messages and ``mcap``'s
+writer: about 600 µs). Message
+types, schemas and type hashes still come from rosbags (:mod:`.messages`), so the file is what
+``ros2 bag record`` would write: profile ``ros2``, ``ros2msg`` schemas, ``cdr`` messages,
+``offered_qos_profiles`` and ``topic_type_hash`` channel metadata, a ``rosbag2`` metadata
+record and ``metadata.yaml``.
 
 Log time, publish time and header stamps are all SIMULATED time in nanoseconds.
 
@@ -41,20 +51,27 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
+import numpy as np
 
 from drill_sim.outputs import Outputs
 
 from . import topics as t
 from .bagmeta import BagPaths, TopicStats, bag_paths, qos_yaml, serialized_metadata, write_metadata
 from .errors import BagError
-from .messages import diagnostics_msg, encode_outputs, float64_msg, schema_text, seconds_to_ns, serialize, string_msg
-from .messages import typestore
+from .mcap_writer import McapWriter
+from .messages import diagnostics_msg, float64_cdr, schema, seconds_to_ns, serialize, serialize_samples, string_msg
+
+#: Uncompressed bytes [B] after which a chunk is closed even before its flush is due (as mcap's default).
+CHUNK_SIZE = 1 << 20
+#: Samples (and commands) kept before they are encoded and written in one go even if no flush is due yet.
+BATCH_SAMPLES = 1024
+#: Consecutive samples from which one record array is cheaper than message after message.
+ROWS_AT_ONCE = 8
 
 
 def _library() -> str:
     try:
-        return f"drill_sim {version('drill_sim')}; mcap {version('mcap')}"
+        return f"drill_sim {version('drill_sim')}; mcap records {version('mcap')}"
     except PackageNotFoundError:
         return "drill_sim"
 
@@ -123,22 +140,20 @@ class BagRecorder:
         self.flush_interval_s = flush_interval_s
         self.fsync = fsync
         self.overwrite = overwrite
-        self._compression = {
-            "zstd": CompressionType.ZSTD,
-            "lz4": CompressionType.LZ4,
-            None: CompressionType.NONE,
-            "": CompressionType.NONE,
-        }[compression]
+        if compression not in ("zstd", "lz4", "", None):
+            raise ValueError(f"compression must be 'zstd', 'lz4' or None, got {compression!r}")
+        self._compression = compression or ""
         self._clock = clock
         self._lock = threading.Lock()
         self._stream: _File | None = None
-        self._writer: Writer | None = None
+        self._writer: McapWriter | None = None
         self._channels: dict[str, int] = {}  # relative topic name -> channel id
         self._stats: dict[str, TopicStats] = {}
         self._start_ns: int | None = None
         self._end_ns = 0
         self._last_flush = 0.0
         self._flushed: tuple[int, dict[str, int], int | None, int] = (0, {}, None, 0)  # offset, counts, start, end
+        self._pending: list[Outputs | tuple[int, list[tuple[str, bytes]]]] = []  # samples not yet encoded
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -149,6 +164,8 @@ class BagRecorder:
         path (``/proc/x``, a path under a file, a read-only file system) or an existing bag
         (without ``overwrite``) fails before a run starts instead of after its set-up.
         ``hint`` is appended to the existing-bag message (e.g. "; pass --overwrite").
+        Also loads the message types and their schemas (a quarter of a second, once per
+        process), so that :meth:`open` at the start of a run costs about a millisecond.
         """
         directory = self.paths.directory
         try:
@@ -162,6 +179,8 @@ class BagRecorder:
             probe.unlink()
         except OSError as err:
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
+        for topic in t.ALL_TOPICS:
+            schema(topic.msgtype)
 
     def open(self) -> BagRecorder:
         """Create the bag directory and MCAP file and declare every topic of :mod:`.topics`."""
@@ -180,57 +199,51 @@ class BagRecorder:
         except OSError as err:
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
         self.failure, self.dropped = None, 0
-        writer = Writer(self._stream, compression=self._compression)  # type: ignore[arg-type]  # a file-like
+        writer = McapWriter(self._stream, self._compression)
         try:
             writer.start(profile="ros2", library=_library())  # the first bytes: a full disk shows here
-        except OSError as err:
-            self._stream.close()
-            self._stream = None
-            raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
-        store = typestore()
-        schema_ids: dict[str, int] = {}
-        for topic in t.ALL_TOPICS:
-            if topic.msgtype not in schema_ids:
-                schema_ids[topic.msgtype] = writer.register_schema(
-                    name=topic.msgtype, encoding="ros2msg", data=schema_text(topic.msgtype).encode()
+            schema_ids: dict[str, int] = {}
+            for topic in t.ALL_TOPICS:
+                msgdef, type_hash = schema(topic.msgtype)
+                if topic.msgtype not in schema_ids:
+                    schema_ids[topic.msgtype] = writer.register_schema(name=topic.msgtype, encoding="ros2msg", data=msgdef)
+                name = t.qualify(topic.name, self.namespace)
+                qos = qos_yaml(topic.latched, topic.depth)
+                self._channels[topic.name] = writer.register_channel(
+                    topic=name,
+                    message_encoding="cdr",
+                    schema_id=schema_ids[topic.msgtype],
+                    metadata={"offered_qos_profiles": qos, "topic_type_hash": type_hash},
                 )
-            name = t.qualify(topic.name, self.namespace)
-            type_hash = store.hash_rihs01(topic.msgtype)
-            qos = qos_yaml(topic.latched, topic.depth)
-            self._channels[topic.name] = writer.register_channel(
-                topic=name,
-                message_encoding="cdr",
-                schema_id=schema_ids[topic.msgtype],
-                metadata={"offered_qos_profiles": qos, "topic_type_hash": type_hash},
-            )
-            self._stats[topic.name] = TopicStats(name, topic.msgtype, type_hash, qos)
-        self._writer = writer
-        try:
-            writer.flush()  # header, schemas and channels: a file that recover can read from the start
-        except OSError as err:
-            self._writer = None
+                self._stats[topic.name] = TopicStats(name, topic.msgtype, type_hash, qos)
+        except OSError as err:  # the header is written at once (schemas and channels go with the first chunk)
             self._stream.close()
             self._stream = None
             raise BagError(f"cannot record to {self.paths.mcap}: {_reason(err)}") from None
+        self._writer = writer
         self._mark_flushed()
         return self
 
     def close(self) -> None:
         """Finish the MCAP (summary, indexes) and write ``metadata.yaml``. Idempotent."""
         with self._lock:
-            writer, self._writer = self._writer, None
+            writer = self._writer
             if writer is None:
                 return
             assert self._stream is not None
             try:
-                start = self._start_ns or 0
-                stats = list(self._stats.values())
-                writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata(
-                    self.paths.mcap.name, stats, start, self._end_ns)})
-                writer.finish()
-                if self.fsync:
-                    os.fsync(self._stream.fileno())
-                write_metadata(self.paths, stats, start, self._end_ns)
+                try:
+                    self._drain_locked()  # the samples kept so far
+                finally:  # even if one of them cannot be encoded: the file is finished
+                    self._writer = None
+                    start = self._start_ns or 0
+                    stats = list(self._stats.values())
+                    writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata(
+                        self.paths.mcap.name, stats, start, self._end_ns)})
+                    writer.finish()
+                    if self.fsync:
+                        os.fsync(self._stream.fileno())
+                    write_metadata(self.paths, stats, start, self._end_ns)
             except OSError as err:
                 self._salvage_locked(err)
             finally:
@@ -259,27 +272,34 @@ class BagRecorder:
             self._write_all_locked([(topic.name, data)], time_ns)
 
     def write_outputs(self, outputs: Outputs) -> None:
-        """One sample on every output topic, all stamped with ``outputs.time``."""
-        time_ns = seconds_to_ns(outputs.time)
-        encoded = encode_outputs(outputs)
+        """One sample on every output topic, all stamped with ``outputs.time``.
+
+        Kept with the samples since the last batch and written with them (see the module
+        docstring): at the next flush (about once a wall second), after :data:`BATCH_SAMPLES`
+        samples, or before any other message, so the file's record order is the call order.
+        """
         with self._lock:
-            self._write_all_locked(encoded, time_ns)
+            self._queue_locked(outputs, len(t.OUTPUT_TOPICS))
 
     def write_serialized(self, time_ns: int, messages: list[tuple[str, bytes]]) -> None:
         """Messages already in CDR (e.g. by ``rclpy.serialization.serialize_message``), by topic name.
 
         The ROS node serialises what it publishes once, in C, instead of twice: the cheapest
-        way to record at the publish rate.
+        way to record at the publish rate. Batched like :meth:`write_outputs`.
         """
+        named = [(t.topic(name).name, data) for name, data in messages]
         with self._lock:
-            self._write_all_locked([(t.topic(name).name, data) for name, data in messages], time_ns)
+            self._queue_locked((time_ns, named), len(named))
 
     def write_command(self, topic: str | t.Topic, time_s: float, value: float) -> None:
         """A command received on one of :data:`~drill_sim.io.topics.INPUT_TOPICS`."""
         name = topic.name if isinstance(topic, t.Topic) else topic
-        if t.topic(name).direction is not t.Direction.INPUT:
+        topic_ = t.topic(name)
+        if topic_.direction is not t.Direction.INPUT:
             raise ValueError(f"{name!r} is not a command topic")
-        self.write_message(name, seconds_to_ns(time_s), float64_msg(value))
+        time_ns, data = seconds_to_ns(time_s), float64_cdr(value)  # a ramp sends one per time step
+        with self._lock:
+            self._queue_locked((time_ns, [(topic_.name, data)]), 1)
 
     def write_config(self, yaml_text: str, time_s: float = 0.0) -> None:
         """The resolved configuration, once; flushed at once so even a crash keeps it."""
@@ -301,36 +321,102 @@ class BagRecorder:
 
     # -- internals -------------------------------------------------------------------------
 
+    def _queue_locked(self, item: Outputs | tuple[int, list[tuple[str, bytes]]], messages: int) -> None:
+        if self.failure is not None:
+            self.dropped += messages
+            return
+        if self._writer is None:
+            raise BagError(f"{self.paths.directory}: recorder is not open")
+        self._pending.append(item)
+        due = self._clock() - self._last_flush >= self.flush_interval_s
+        if due or len(self._pending) >= BATCH_SAMPLES:
+            try:
+                self._drain_locked()
+                if due or self._writer.pending >= CHUNK_SIZE:
+                    self._flush_locked()
+            except OSError as err:
+                self._salvage_locked(err)
+
     def _write_all_locked(self, messages: list[tuple[str, bytes]], time_ns: int) -> None:
-        """Write, then flush if due; after a failure only count what is dropped."""
+        """Write (after the batch so far), then flush if due; after a failure only count what is dropped."""
         if self.failure is not None:
             self.dropped += len(messages)
             return
         try:
-            for name, data in messages:
-                self._write_locked(name, time_ns, data)
-            self._maybe_flush_locked()
+            self._drain_locked()
+            self._write_locked(messages, time_ns)
+            writer = self._writer
+            if writer is not None and (self._clock() - self._last_flush >= self.flush_interval_s
+                                       or writer.pending >= CHUNK_SIZE):
+                self._flush_locked()
         except OSError as err:
             self._salvage_locked(err)
             self.dropped += len(messages)
 
-    def _write_locked(self, name: str, time_ns: int, data: bytes) -> None:
+    def _write_locked(self, messages: list[tuple[str, bytes]], time_ns: int) -> None:
         if self._writer is None:
             raise BagError(f"{self.paths.directory}: recorder is not open")
-        self._writer.add_message(
-            channel_id=self._channels[name], log_time=time_ns, data=data, publish_time=time_ns
-        )
-        self._stats[name].message_count += 1
+        channels, stats = self._channels, self._stats
+        self._writer.add_messages(time_ns, [(channels[name], data) for name, data in messages])
+        for name, _ in messages:
+            stats[name].message_count += 1
         self._start_ns = time_ns if self._start_ns is None else min(self._start_ns, time_ns)
         self._end_ns = max(self._end_ns, time_ns)
 
-    def _maybe_flush_locked(self) -> None:
-        if self._clock() - self._last_flush >= self.flush_interval_s:
-            self._flush_locked()
+    def _drain_locked(self) -> None:
+        """Write what was kept, in call order; the samples' CDR built for all of them at once."""
+        pending, self._pending = self._pending, []
+        samples = [item for item in pending if isinstance(item, Outputs)]
+        batches = self._encode(samples)  # one per run of samples with the same station count
+        where = [(b, row) for b, (times, _) in enumerate(batches) for row in range(times.size)]
+        run: list[tuple[int, int]] = []  # (batch, row) of consecutive samples, to write together
+        k = 0
+        for item in pending:
+            if isinstance(item, Outputs):
+                if run and where[k][0] != run[0][0]:
+                    self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
+                    run = []
+                run.append(where[k])
+                k += 1
+                continue
+            if run:
+                self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
+                run = []
+            self._write_locked(item[1], item[0])
+        if run:
+            self._write_rows_locked(batches[run[0][0]], run[0][1], run[-1][1] + 1)
+
+    @staticmethod
+    def _encode(samples: list[Outputs]) -> list[tuple[np.ndarray, list[tuple[str, np.ndarray]]]]:
+        batches = []
+        start = 0
+        for i in range(1, len(samples) + 1):
+            if i == len(samples) or np.size(samples[i].lateral.y) != np.size(samples[start].lateral.y):
+                batches.append(serialize_samples(samples[start:i]))
+                start = i
+        return batches
+
+    def _write_rows_locked(self, batch: tuple[np.ndarray, list[tuple[str, np.ndarray]]], low: int, high: int) -> None:
+        """Rows ``low:high`` of an encoded batch: a long run as one record array, a short one message by message."""
+        if self._writer is None:
+            raise BagError(f"{self.paths.directory}: recorder is not open")
+        times, encoded = batch
+        columns = [(self._channels[name], rows[low:high]) for name, rows in encoded]
+        if high - low >= ROWS_AT_ONCE:
+            self._writer.add_rows(times[low:high], columns)
+        else:  # a record array costs more to set up than a few messages one by one (commands in between)
+            for row in range(high - low):
+                self._writer.add_messages(int(times[low + row]), [(cid, rows[row].tobytes()) for cid, rows in columns])
+        for name, _ in encoded:
+            self._stats[name].message_count += high - low
+        first, last = int(times[low:high].min()), int(times[low:high].max())
+        self._start_ns = first if self._start_ns is None else min(self._start_ns, first)
+        self._end_ns = max(self._end_ns, last)
 
     def _flush_locked(self) -> None:
         if self._writer is None or self._stream is None:
             return
+        self._drain_locked()
         self._writer.flush()
         if self.fsync:
             os.fsync(self._stream.fileno())
@@ -348,6 +434,8 @@ class BagRecorder:
         from .recover import finish_in_place
 
         self._writer = None
+        self.dropped += sum(len(t.OUTPUT_TOPICS) if isinstance(item, Outputs) else len(item[1]) for item in self._pending)
+        self._pending = []
         offset, counts, start, end = self._flushed
         reach = f"t = {end * 1e-9:.3f} s" if start is not None else "its start (no message was flushed)"
         outcome = f"the bag is readable up to {reach}"

@@ -8,6 +8,7 @@
 | :mod:`.run` | :func:`run_headless` and the :class:`Sink` it writes through; :class:`RunResult`, :class:`Samples` |
 | :mod:`.watchdog` | :class:`Watchdog`: what the rig does when its controller goes silent |
 | :mod:`.timing` | wall-clock pacing and its figures: :class:`RealtimeClock`, :class:`StepTimes`, :class:`RateMeter` |
+| :mod:`.warmup` | :func:`warm_up`: every numba kernel compiled or loaded before anything is timed |
 
 Nothing here imports ROS; attributes load on first use (:mod:`drill_sim._lazy`).
 """
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
     from .schedule import Schedule, Setpoint
     from .simulator import RUNTIME_KEYS, Simulator
     from .timing import RateMeter, RealtimeClock, StepTimes
+    from .warmup import WarmUp, warm_up
     from .watchdog import Watchdog, WatchdogAction
 
 __all__ = [
@@ -37,10 +39,12 @@ __all__ = [
     "Simulator",
     "Sink",
     "StepTimes",
+    "WarmUp",
     "Watchdog",
     "WatchdogAction",
     "run_headless",
     "runtime_keys",
+    "warm_up",
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
@@ -54,8 +58,10 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "Simulator": ".simulator",
     "Sink": ".run",
     "StepTimes": ".timing",
+    "WarmUp": ".warmup",
     "Watchdog": ".watchdog",
     "WatchdogAction": ".watchdog",
     "run_headless": ".run",
     "runtime_keys": ".runtime",
+    "warm_up": ".warmup",
 })
