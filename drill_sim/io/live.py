@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
+import socket
 import threading
 import time
 from collections import deque
@@ -221,7 +222,9 @@ class LiveServer:
         """Stop serving (idempotent); requests still queued fail with a message saying so."""
         server, self._server = self._server, None
         if server is not None:
+            port = server.port
             server.stop()
+            _wait_until_released(self.host, port)
         self.poll(refuse=True)
 
     def __enter__(self) -> Self:
@@ -542,3 +545,26 @@ class LiveSink:
 
 #: The schedule channel of each command topic (how a recording sink names a command).
 _CHANNELS: dict[str, str] = {topic.name: channel for channel, topic in COMMAND_TOPICS.items()}
+
+
+def _wait_until_released(host: str, port: int, timeout: float = 2.0) -> None:
+    """Return once nothing listens on ``host:port`` any more (or after ``timeout`` seconds).
+
+    The SDK's ``stop()`` only asks its runtime to close the listener, which happens about a
+    millisecond later; a caller that restarts on the same port (a relaunched node, the next test)
+    would otherwise get "Address already in use". The probe sets SO_REUSEADDR so that closed
+    client connections in TIME_WAIT do not count as a listener.
+    """
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    deadline = time.monotonic() + timeout
+    while True:
+        with socket.socket(family) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind((host, port))
+                return
+            except OSError:
+                if time.monotonic() > deadline:
+                    return
+        time.sleep(0.001)
+
