@@ -7,7 +7,10 @@ The stick-slip scenario is the default rig with a 1.5 km string at 3 rad/s
 from __future__ import annotations
 
 import math
+import multiprocessing
+import random
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +18,7 @@ import pytest
 
 from rigs import ROOT
 
+from drill_sim.cil.results import CilResult
 from drill_sim.io.reader import read_bag
 from drill_sim.ros.cil import run
 
@@ -23,10 +27,25 @@ STICK_SLIP = ROOT / "config" / "scenarios" / "stick_slip.yaml"
 EXTERNAL = Path(__file__).with_name("external_speed_controller.py")
 
 
+def _in_parallel(*jobs: tuple[str, Path, float | None]) -> list[CilResult]:
+    """``run(controller, STICK_SLIP, out=..., duration=...)`` for each job, each in a process of its own.
+
+    A lockstep run keeps about one core busy between its sim_node, controller and harness, so
+    runs side by side take the suite's time down without changing a result (lockstep is
+    deterministic); each gets a ROS domain of its own so their topics cannot meet.
+    """
+    first = random.SystemRandom().randint(1, 200 - len(jobs))
+    with ProcessPoolExecutor(max_workers=len(jobs), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(run, controller, STICK_SLIP, out=out, duration=duration, domain=first + k)
+                   for k, (controller, out, duration) in enumerate(jobs)]
+        return [f.result() for f in futures]
+
+
 @pytest.fixture(scope="module")
 def stick_slip_runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cil")
-    return {name: run(name, STICK_SLIP, out=tmp / name) for name in ("stiff_pi", "soft_torque", "ztorque")}
+    names = ("stiff_pi", "soft_torque", "ztorque")
+    return dict(zip(names, _in_parallel(*((name, tmp / name, None) for name in names)), strict=True))
 
 
 def test_stiff_pi_stick_slips_and_soft_torque_and_ztorque_reduce_it(stick_slip_runs) -> None:
@@ -44,8 +63,7 @@ def test_stiff_pi_stick_slips_and_soft_torque_and_ztorque_reduce_it(stick_slip_r
 
 
 def test_identical_runs_give_identical_scores(tmp_path) -> None:
-    first = run("ztorque", STICK_SLIP, duration=6.0, out=tmp_path / "a")
-    second = run("ztorque", STICK_SLIP, duration=6.0, out=tmp_path / "b")
+    first, second = _in_parallel(("ztorque", tmp_path / "a", 6.0), ("ztorque", tmp_path / "b", 6.0))
     assert first.failure is None and second.failure is None
     assert first.scores == second.scores
     assert all(math.isfinite(v) for v in first.scores.values()), first.scores

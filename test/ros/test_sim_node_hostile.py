@@ -201,13 +201,11 @@ def test_a_refusal_warns_for_a_while_not_for_the_rest_of_the_run(start_node, con
     assert values["commands_refused"] == "1"  # the total stays
 
 
-@pytest.mark.parametrize("rate_hz", [
-    1000.0,  # the 1 kHz controller the command queue is sized for: nothing may go uncounted
-    pytest.param(5000.0, marks=pytest.mark.xfail(
-        reason="known: at 5 kHz ~2 % of the commands are lost without a sequence gap or message_lost event "
-               "(4849 received + 46 counted of 5001)", strict=False)),
-])
-def test_a_command_burst_is_taken_or_counted_never_silently_dropped(start_node, controller_for, rate_hz) -> None:
+# At 1 kHz, the fastest controller the command queue is sized for, nothing may go uncounted. (At
+# 5 kHz ~2 % of the commands were lost without a sequence gap or a message_lost event, 4849
+# received + 46 counted of 5001: a known limit, in the README's limits, not a test that may pass.)
+def test_a_command_burst_is_taken_or_counted_never_silently_dropped(start_node, controller_for) -> None:
+    rate_hz = 1000.0
     node, ctl = _connect(start_node, controller_for, params={"mode": "fast"})
     sent = 3000
     publisher = ctl.pubs["top_drive/speed_cmd"]
