@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from drill_sim.errors import DrillSimError
+from drill_sim.sweep.case import json_safe
 from drill_sim.tables import format_table
 from drill_sim.units import RPM_PER_RAD_S
 
@@ -65,20 +66,6 @@ def write(result: StudyResult) -> dict[str, Path]:
 # ----------------------------------------------------------------------------------- JSON
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
 def summary(result: StudyResult) -> dict[str, int]:
     targets = [c for c in result.checks if c.check.target]
     return {"checks": len(result.checks), "passed": sum(c.passed for c in result.checks),
@@ -105,7 +92,7 @@ def where(path: str | Path | None, out: Path) -> str | None:
 
 def as_dict(result: StudyResult) -> dict[str, Any]:
     o = result.options
-    return _plain({
+    return json_safe({
         "study": "paper",
         "paper": PAPER,
         "generated": datetime.now(UTC).isoformat(timespec="seconds"),

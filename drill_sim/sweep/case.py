@@ -232,7 +232,7 @@ def run_case(case: Case) -> dict[str, Any]:
                 run_headless(sim, end - sim.time, case.schedule, sink, progress=False)
         else:
             _run_controlled(sim, case, formation, sink)
-        row["metrics"] = {k: _plain(v) for k, v in analyze(sink.run_data(config, case.score_from)).whole.items()}
+        row["metrics"] = {k: json_safe(v) for k, v in analyze(sink.run_data(config, case.score_from)).whole.items()}
         row["bag"] = str(sink.directory) if sink.directory is not None else None
     except (SolverError, _Diverged, FloatingPointError, ZeroDivisionError) as err:
         row.update(status=DIVERGED, error=_message(err))
@@ -292,8 +292,13 @@ def _run_controlled(sim, case: Case, formation: list[tuple[float, dict[str, floa
         sim.advance(period)
 
 
-def _plain(value: Any) -> Any:
-    """A metric as JSON-safe plain data (NaN and inf: None)."""
+def json_safe(value: Any) -> Any:
+    """``value`` as JSON-safe plain data: numpy scalars as Python ones, NaN and inf as None,
+    dicts (string keys) and sequences recursively."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, np.integer)):
