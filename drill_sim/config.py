@@ -609,23 +609,25 @@ def with_overrides(config: Config, overrides: list[str] | tuple[str, ...] | dict
     return from_mapping(apply_overrides(data, list(overrides)), "parameter update")
 
 
-def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+def flatten(data: Any, empty: str | None = None, prefix: str = "") -> dict[str, Any]:
+    """Plain nested data (a config dump) as {dotted key: leaf value}; ``empty``: the value an
+    empty list stands as (None: it has no key)."""
     if isinstance(data, dict):
         out: dict[str, Any] = {}
         for key, value in data.items():
-            out.update(_flatten(value, f"{prefix}{key}."))
+            out.update(flatten(value, empty, f"{prefix}{key}."))
         return out
     if isinstance(data, list):
         out = {}
         for index, value in enumerate(data):
-            out.update(_flatten(value, f"{prefix}{index}."))
-        return out
+            out.update(flatten(value, empty, f"{prefix}{index}."))
+        return {prefix[:-1]: empty} if not out and prefix and empty is not None else out
     return {prefix[:-1]: data}
 
 
 def flat(config: Config) -> dict[str, Any]:
     """Every leaf value by its dotted key (``sections.0.length``), as plain data."""
-    return _flatten(config.model_dump(mode="json"))
+    return flatten(config.model_dump(mode="json"))
 
 
 def changed_keys(old: Config, new: Config) -> list[str]:

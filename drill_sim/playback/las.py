@@ -194,10 +194,10 @@ def _parameters(las: Any, data: dict[str, Any], distinct: int) -> None:
     """One ~Parameter item per config key, with its unit and meaning from the parameter table."""
     import lasio
 
-    from drill_sim.config import parameter_table
+    from drill_sim.config import flatten, parameter_table
 
     documented = {key: (unit, symbol, meaning) for key, symbol, unit, _, meaning in parameter_table()}
-    for key, value in _flatten(data).items():
+    for key, value in flatten(data, empty="none").items():
         unit, symbol, meaning = documented.get(re.sub(r"\.\d+(?=\.|$)", "[]", key), ("", "", ""))
         unit = "" if unit == "-" else _ascii(unit).replace(" ", "")
         text = f"{key} ({symbol}) {meaning}" if symbol and symbol != "-" else f"{key} {meaning}"
@@ -207,20 +207,6 @@ def _parameters(las: Any, data: dict[str, Any], distinct: int) -> None:
         las.params.append(lasio.HeaderItem(
             "CONFIG_CHANGES", unit="", value=distinct - 1,
             descr="the configuration changed during the run; these values and ~Other are the ones at t = 0"))
-
-
-def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(data, dict):
-        out: dict[str, Any] = {}
-        for key, value in data.items():
-            out.update(_flatten(value, f"{prefix}{key}."))
-        return out
-    if isinstance(data, list):
-        out = {}
-        for i, value in enumerate(data):
-            out.update(_flatten(value, f"{prefix}{i}."))
-        return out if out or not prefix else {prefix[:-1]: "none"}
-    return {prefix[:-1]: data}
 
 
 def _value(value: Any) -> Any:
