@@ -4,6 +4,9 @@ Figures, not assertions (targets live in the README, next to the figures this pr
 
 * real-time factor (simulated s per wall s) and per-step time of the default config and of the
   same string meshed at about 100, 300, 1000 and 3000 elements, every physics term on;
+* where the default rig's step goes: Newton iterations per step, the CPU time of one
+  nonlinear force pass (and of its wall contact part) and of one solve
+  (:mod:`drill_sim.stepping.profile`);
 * the fitted exponent of per-step time against element count (O(n) means 1);
 * per-step time over the time of one bare LAPACK band solve (``dpbtrs``) of the same
   node-major matrix (half-bandwidth 11), measured in the same run: how close a whole step is
@@ -134,6 +137,16 @@ def measure_mesh(base: config_module.Config, elements: int | None, seconds: floa
                       sim.state.refactorisations - refactorisations)
 
 
+def measure_step_parts(base: config_module.Config) -> dict[str, Any]:
+    """Where the default rig's step goes (:func:`drill_sim.stepping.profile.step_parts`), at 9 rad/s."""
+    from drill_sim.stepping.profile import step_parts
+
+    sim = Simulator(config_module.with_overrides(base, ["top_drive.initial_speed_cmd=9.0"]))
+    sim.advance(1.0)
+    parts = step_parts(sim)
+    return {**asdict(parts), "accounted_us": parts.accounted_us}
+
+
 def startup_seconds(cold: bool, config_path: str | None) -> float:
     """Wall time from interpreter start to the end of the first step, in a fresh process."""
     code = (
@@ -165,6 +178,7 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
         "config": config_path or "built-in defaults",
         "time_step_s": base.solver.time_step,
         "default": asdict(measure_mesh(base, None, seconds)),
+        "step_parts": measure_step_parts(base),
         "meshes": [asdict(measure_mesh(base, n, seconds)) for n in counts],
         "recording": asdict(measure_recording(base, seconds)),
         "startup_warm_s": startup_seconds(False, config_path),
@@ -190,6 +204,10 @@ def report(figures: dict) -> str:
         f"config         {figures['config']}, Δt = {figures['time_step_s'] * 1e3:g} ms",
         f"default        {d['elements']} elements, {d['dofs']} dofs: {d['step_us']:.0f} µs/step, "
         f"RTF {d['real_time_factor']:.2f}, {d['step_over_solve']:.2f}x one band solve ({d['solve_us']:.0f} µs)",
+        f"step parts     {figures['step_parts']['iterations_per_step']:.2f} Newton iterations per step; one force "
+        f"pass {figures['step_parts']['force_us']:.0f} µs (wall contact {figures['step_parts']['wall_contact_us']:.0f}), "
+        f"one solve {figures['step_parts']['solve_us']:.0f} µs: {figures['step_parts']['accounted_us']:.0f} of "
+        f"{figures['step_parts']['step_us']:.0f} µs CPU per step",
         "",
         "elements   dofs   µs/step     RTF   dpbtrs µs   step/solve   refactorisations",
     ]

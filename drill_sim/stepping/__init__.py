@@ -8,6 +8,7 @@
 | :mod:`.run` | :func:`run_headless` and the :class:`Sink` it writes through; :class:`RunResult`, :class:`Samples` |
 | :mod:`.watchdog` | :class:`Watchdog`: what the rig does when its controller goes silent |
 | :mod:`.timing` | wall-clock pacing and its figures: :class:`RealtimeClock`, :class:`StepTimes`, :class:`RateMeter` |
+| :mod:`.profile` | :func:`step_parts`: Newton iterations per step, the CPU time of a force pass and of a solve |
 | :mod:`.warmup` | :func:`warm_up`: every numba kernel compiled or loaded before anything is timed |
 
 Nothing here imports ROS; attributes load on first use (:mod:`drill_sim._lazy`).

@@ -216,6 +216,7 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
     solve. Returns the number of steps committed; the caller takes a stalled step through the
     slow path (refactorisation, then step halving). If the renewed matrix is not positive
     definite, ``counters[1]`` is set and the batch ends after the step that was committed.
+    ``counters[2]`` adds up the Newton iterations of the committed steps.
     """
     for k in range(n_steps):
         hook = apply_hook_rate_limit(scheme, params, cmd, state)
@@ -224,6 +225,7 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
             cmd[C_HOOK] = hook
             return k
         commit_step(string, params, state, surface, trial)
+        counters[2] += iterations
         if iterations > scheme.refactor_after:
             if renew_factor(scheme, factor, string, params, cmd, state):
                 counters[0] += 1

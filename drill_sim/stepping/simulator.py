@@ -92,6 +92,7 @@ class SimState:
     commands: np.ndarray  # C_* vector in force (hook load after the rate limit, and its setpoint)
     steps: int = 0
     refactorisations: int = 0
+    newton_iterations: int = 0  # modified-Newton iterations (force passes) of the converged attempts
     substeps: int = 0  # half steps taken where a full step stalled
 
     @property
@@ -174,7 +175,7 @@ class Simulator:
         n = m.n_dof
         self._work = kern.Work(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
         self._batch_steps = 64  # grows to BATCH_WALL_S of steps after the first batch
-        self._counters = np.zeros(2, dtype=np.int64)  # refactorisations, 1 if a renewed factor was not SPD
+        self._counters = np.zeros(3, dtype=np.int64)  # refactorisations, 1 if a renewed factor was not SPD, iterations
         self._levels: list[_Level] = []
         self._trial = pb.new_step_state(m)
         self._bit_u = m.bit_node * N_DOF + U
@@ -402,6 +403,7 @@ class Simulator:
             iterations, residual = self._attempt(level, self.config.solver.max_iterations)
         if iterations <= self.config.solver.max_iterations:
             kern.commit_step(self.string, self.params, s.kernel_state, s.surface, self._trial)
+            s.newton_iterations += iterations
             if depth == 0 and iterations > REFACTOR_AFTER:  # as advance_steps does
                 self._factorise(level, s.kernel_state, s.commands)
                 s.refactorisations += 1
@@ -467,6 +469,7 @@ class Simulator:
                                   self.string, self.params, s.commands, s.kernel_state, s.surface, self._trial,
                                   self._work, self._counters)
         s.refactorisations += int(self._counters[0])
+        s.newton_iterations += int(self._counters[2])
         if self._counters[1]:
             s.steps += done
             s.time = s.steps * self.dt
