@@ -156,25 +156,24 @@ def to_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Raises ValueError if an entry falls outside the two patterns (the products would drop it).
     """
-    dense_band = ab
-    bands, n_dof = dense_band.shape
+    bands, n_dof = ab.shape
     n = n_dof // 6
-    diagonal = np.zeros((n, len(NODE_PAIRS)))
-    neighbour = np.zeros((max(n - 1, 0), len(NEIGHBOUR_PAIRS)))
-    covered = np.zeros_like(dense_band, dtype=bool)
+    covered = np.zeros_like(ab, dtype=bool)
 
-    def entry(i: int, j: int) -> float:
-        lo, hi = min(i, j), max(i, j)
-        covered[hi - lo, lo] = True
-        return dense_band[hi - lo, lo] if hi - lo < bands else 0.0
+    def gather(pairs: tuple[tuple[int, int], ...], offset: int, nodes: int) -> np.ndarray:
+        """Entry (6k + r, 6k + offset + c) of every node k < nodes, for each pair (r, c): (nodes, pairs)."""
+        out = np.zeros((nodes, len(pairs)))
+        base = 6 * np.arange(nodes)
+        for k, (r, c) in enumerate(pairs):
+            distance = abs(offset + c - r)  # the same band row for every node
+            if distance < bands:
+                lo = base + min(r, offset + c)
+                covered[distance, lo] = True
+                out[:, k] = ab[distance, lo]
+        return out
 
-    for node in range(n):
-        o = 6 * node
-        for k, (r, c) in enumerate(NODE_PAIRS):
-            diagonal[node, k] = entry(o + r, o + c)
-        if node + 1 < n:
-            for k, (r, c) in enumerate(NEIGHBOUR_PAIRS):
-                neighbour[node, k] = entry(o + r, o + 6 + c)
-    if np.any(dense_band[~covered] != 0.0):
+    diagonal = gather(NODE_PAIRS, 0, n)
+    neighbour = gather(NEIGHBOUR_PAIRS, 6, max(n - 1, 0))
+    if np.any(ab[~covered] != 0.0):
         raise ValueError("matrix couples dofs outside the node-block pattern")
     return diagonal, neighbour

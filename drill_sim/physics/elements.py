@@ -113,7 +113,7 @@ def planar_geometric_stiffness(length: float) -> np.ndarray:
 
 
 def _place(target: np.ndarray, rows: np.ndarray, cols: np.ndarray, block: np.ndarray) -> None:
-    target[np.ix_(rows, cols)] += block
+    target[rows[:, None], cols] += block  # np.ix_ without its dtype checks: a model build places 10 blocks per element
 
 
 def stiffness_matrix(length: float, section: Section) -> np.ndarray:

@@ -49,6 +49,8 @@ Modelling choices made here, where the paper is silent or garbled (docs/model.md
 
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass
 
@@ -127,6 +129,13 @@ class DrillstringModel:
     def dof(self, node: int, name: str) -> int:
         return node * N_DOF + DOF[name]
 
+    @functools.cached_property
+    def geometric_stiffness_units(self) -> np.ndarray:
+        """K̂_g of every element, (n_elements, 12, 12): made once, statics asks for it every iteration."""
+        units = np.stack([elements.geometric_stiffness_unit(length) for length in self.element_length])
+        units.flags.writeable = False
+        return units
+
     def geometric_stiffness(self, axial_force: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
         """Σ P_e K̂_g,e in band storage: the stress stiffness of a given tension distribution.
 
@@ -137,10 +146,10 @@ class DrillstringModel:
         """
         axial = np.zeros(12)
         axial[0], axial[6] = -1.0, 1.0
-        units = np.stack([elements.geometric_stiffness_unit(length) for length in self.element_length])
+        units = self.geometric_stiffness_units
         blocks = axial_force[:, None, None] * units
         if q is not None:
-            element_q = np.stack([q[N_DOF * e : N_DOF * e + 12] for e in range(self.element_length.size)])
+            element_q = np.lib.stride_tricks.sliding_window_view(q, 2 * N_DOF)[::N_DOF]  # (u..θz) of both nodes
             b = np.einsum("eij,ej->ei", units, element_q)
             a = np.broadcast_to(axial, b.shape)
             blocks = blocks + (self.element_axial_stiffness / self.element_length)[:, None, None] * (
