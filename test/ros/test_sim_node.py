@@ -96,8 +96,8 @@ def test_wob_cmd_holds_the_wob_through_the_hook_load(start_node, controller_for)
     late = [state.wob for state in ctl.received[STATE][-500:]]  # the last 5 s, every sample
     assert sum(late) / len(late) == pytest.approx(target, rel=0.05), (before.wob, sum(late) / len(late))
     assert ctl.received[STATE][-1].hook_load > before.hook_load + 5e3  # the hoist took the load up
-    _answer(ctl, "wob_cmd", -1.0)
-    assert "refused command on /wob_cmd: value -1.0" in node.log()
+    _answer(ctl, "wob_cmd", -1.0)  # the log line may reach the file after the state reached us
+    ctl.spin_until(lambda: "refused command on /wob_cmd: value -1.0" in node.log(), 10, "the refusal in the log")
 
 
 def _lockstep_run(start_node, controller_for, name: str) -> list[tuple]:
