@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 from datetime import datetime, UTC
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from drill_sim.errors import DrillSimError, SolverError
 from drill_sim.tables import format_table
@@ -160,6 +160,24 @@ def build_parser() -> argparse.ArgumentParser:
         study.add_argument(f"--{rig}-set", metavar="KEY=VALUE", action="append", default=[],
                            help=f"override one value of the {rig} rig's config (repeatable)")
     study.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar or lines")
+    fit = study.add_argument_group(
+        "calibration", "fit the parameters the paper does not give to its figures (drill_sim/study/calibrate.py): "
+        "per rig, Nelder-Mead on the unit cube of the fitted parameters, each evaluation the rig's study sweeps "
+        "scored against the issue 9 targets; writes OUT/calibration/paper_<rig>.yaml, a full rig config whose "
+        "header holds the fit, its residuals and this command; a re-run resumes from the evaluations done")
+    fit.add_argument("--calibrate", nargs="?", const="both", choices=["field", "lab", "both"], metavar="RIG",
+                     help="calibrate RIG (field, lab or both, the default) instead of running the study")
+    fit.add_argument("--budget", type=_positive_int, metavar="N",
+                     help="distinct evaluations per rig (default 6); the best one seen is the result")
+    fit.add_argument("--calibrate-duration", type=_positive_seconds, metavar="S",
+                     help="simulated seconds per case of an evaluation (default 40 field, 20 lab)")
+    for rig, example in (("field", "contact.stribeck_speed=0.02:0.5"),
+                         ("lab", "bit.velocity_weakening.stribeck_speed=0.3:10")):
+        fit.add_argument(f"--{rig}-fit", metavar="KEY=LOW:HIGH", action="append", default=[],
+                         help=f"fit this {rig} value within its bounds, e.g. {example} (repeatable, at most 4; "
+                              f"default: calibrate.PARAMETERS)")
+    fit.add_argument("--write-configs", metavar="DIR",
+                     help="also write paper_field.yaml / paper_lab.yaml into DIR (e.g. config)")
     study.set_defaults(handler=_cmd_study)
 
     warmup = sub.add_parser("warmup", help="compile the numba kernels into numba's cache now (the install command "
@@ -633,12 +651,53 @@ def _cmd_study(args: argparse.Namespace) -> int:
                             configs={"field": args.field_config, "lab": args.lab_config},
                             overrides={"field": tuple(args.field_set), "lab": tuple(args.lab_set)},
                             workers=args.workers, scheduler=args.scheduler, progress=args.progress)
+    if args.calibrate is not None:
+        return _cmd_calibrate(args, options)
+    for flag, value in (("--budget", args.budget), ("--calibrate-duration", args.calibrate_duration),
+                        ("--field-fit", args.field_fit), ("--lab-fit", args.lab_fit),
+                        ("--write-configs", args.write_configs)):
+        if value:
+            raise UsageError(f"study: {flag} needs --calibrate")
     result = paper.run(options)
     paths = report.write(result)
     print(report.text(result))
     print(f"report: {paths['html']}\njson: {paths['json']}\nfigures: {paths['figures']}")
     if result.interrupted:
         print("interrupted: re-run the same command to finish the other cases")
+        return 130
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace, options: Any) -> int:
+    import shlex
+
+    from drill_sim.study import calibrate
+
+    rigs = ("field", "lab") if args.calibrate == "both" else (args.calibrate,)
+    given = {"field": tuple(calibrate.parse_parameter(t) for t in args.field_fit),
+             "lab": tuple(calibrate.parse_parameter(t) for t in args.lab_fit)}
+    for rig, parameters in given.items():
+        if parameters and rig not in rigs:
+            raise UsageError(f"study: --{rig}-fit given but --calibrate {args.calibrate} does not fit the {rig} rig")
+    words = ["drill-sim", "study", args.name, "--calibrate", args.calibrate]
+    for flag, value in (("--budget", args.budget), ("--calibrate-duration", args.calibrate_duration),
+                        ("--field-config", args.field_config), ("--lab-config", args.lab_config),
+                        ("--workers", args.workers), ("--scheduler", args.scheduler),
+                        ("--write-configs", args.write_configs), ("--out", args.out)):
+        if value is not None:
+            words += [flag, f"{value:g}" if isinstance(value, float) else str(value)]
+    for flag, values in (("--field-set", args.field_set), ("--lab-set", args.lab_set),
+                         ("--field-fit", args.field_fit), ("--lab-fit", args.lab_fit)):
+        for value in values:
+            words += [flag, value]
+    request = calibrate.Request(
+        rigs=rigs, budget=args.budget or calibrate.DEFAULT_BUDGET, duration=args.calibrate_duration,
+        parameters={rig: p for rig, p in given.items() if p},
+        write_configs=Path(args.write_configs) if args.write_configs else None, command=shlex.join(words))
+    result = calibrate.run(options, request)
+    print(calibrate.text(result))
+    if result.interrupted:
+        print("interrupted: re-run the same command to resume (the evaluations done are kept)")
         return 130
     return 0
 

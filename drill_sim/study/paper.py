@@ -17,10 +17,11 @@ check of :data:`.reference.CHECKS` is evaluated on the scored values (:func:`eva
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -162,14 +163,16 @@ def spec_data(definition: SweepDef, options: Options, config: Path) -> dict[str,
     }
 
 
-def prepare(options: Options) -> list[Prepared]:
-    """Write and load the four sweep specs; every problem is one line before anything runs."""
+def prepare(options: Options, rigs: tuple[str, ...] = ("field", "lab")) -> list[Prepared]:
+    """Write and load the sweep specs of ``rigs`` (default all four); every problem is one line before anything runs."""
     from drill_sim.sweep import spec as sweep_spec
     from drill_sim.sweep.store import Store
 
-    paths = {rig: config_path(options, rig) for rig in STOCK_CONFIGS}
+    paths = {rig: config_path(options, rig) for rig in STOCK_CONFIGS if rig in rigs}
     prepared = []
     for definition in SWEEPS:
+        if definition.rig not in rigs:
+            continue
         directory = options.out / "sweeps" / definition.key
         text = yaml.safe_dump(spec_data(definition, options, paths[definition.rig]), sort_keys=False)
         path = directory / "spec.yaml"
@@ -193,11 +196,14 @@ def prepare(options: Options) -> list[Prepared]:
 # ------------------------------------------------------------------------------------ run
 
 
-def run_cases(prepared: list[Prepared], options: Options, log: Callable[[str], None]) -> tuple[int, bool]:
+def run_cases(prepared: list[Prepared], options: Options, log: Callable[[str], None],
+              on: Any = None) -> tuple[int, bool]:
     """Run every pending case of the study on one Dask client; returns (cases run, interrupted).
 
     The cases of all four sweeps go to the same pool (a case shared by two sweeps runs once
     and is stored in both); each row is stored as it arrives, so an interrupted study resumes.
+    ``on``: a client to run on (the calibration's, kept over its evaluations); by default a
+    new one of ``options.workers`` / ``options.scheduler`` for this call.
     """
     from drill_sim.shutdown import sigterm_as_interrupt
     from drill_sim.sweep import runner
@@ -223,10 +229,11 @@ def run_cases(prepared: list[Prepared], options: Options, log: Callable[[str], N
         log(f"study: {len(cases)} of {total} cases to run ({done} done earlier), "
             f"{options.duration:g} s each, scored from {options.score_from:g} s")
         try:
-            with runner.client(options.workers, options.scheduler) as c, sigterm_as_interrupt():
-                link = runner.dashboard_link(c)
-                log(f"study: on {options.scheduler or 'a local cluster'} "
-                    f"({sum(c.nthreads().values())} worker threads){'; dashboard ' + link if link else ''}")
+            with _client(on, options) as c, sigterm_as_interrupt():
+                if on is None:
+                    link = runner.dashboard_link(c)
+                    log(f"study: on {options.scheduler or 'a local cluster'} "
+                        f"({sum(c.nthreads().values())} worker threads){'; dashboard ' + link if link else ''}")
                 bar = runner.Progress(total, done, failed, options.progress, log)
 
                 def keep(case: Any, row: dict[str, Any]) -> None:
@@ -253,6 +260,17 @@ def run_cases(prepared: list[Prepared], options: Options, log: Callable[[str], N
     for p in prepared:
         p.store.merge(p.sweep.cases(p.store.bag_dir), p.sweep.axis_keys, p.sweep.metrics)
     return ran, interrupted
+
+
+@contextlib.contextmanager
+def _client(given: Any, options: Options) -> Iterator[Any]:
+    from drill_sim.sweep import runner
+
+    if given is not None:
+        yield given
+        return
+    with runner.client(options.workers, options.scheduler) as c:
+        yield c
 
 
 def collect(prepared: list[Prepared]) -> list[SweepResult]:
