@@ -70,7 +70,10 @@ SIGNIFICANT = 3  # significant figures of a fitted value
 SIMPLEX_STEP = 0.3  # initial simplex edge in the unit cube
 X_TOLERANCE = 0.02  # Nelder-Mead's xatol in the unit cube: 2 % of a parameter's range
 MISSING = 3.0  # the residual of a point without a value
-TREND_SCALE = 0.1  # a trend step against the paper of 10 % of the sweep's mean adds 1 to its residual
+#: A trend step against the paper of this fraction of the sweep's mean adds 1 to its residual:
+#: 0.5 weighs a step back of half the mean (r = 2) like a value 40 % off a ±20 % tolerance, so
+#: a noisy trend does not outweigh values an order of magnitude off the paper.
+TREND_SCALE = 0.5
 FITTED_CONFIGS = {"field": "paper_field.yaml", "lab": "paper_lab.yaml"}
 
 
@@ -536,7 +539,8 @@ def _flat_of(data: dict[str, Any], rig: str) -> dict[str, Any]:
 
 def _setting(config: Path, options: Options, rig: str, duration: float) -> str:
     """What an evaluation's result depends on besides its values: the config, the overrides, the duration."""
-    setting = json.dumps([config.read_text(errors="replace"), list(options.overrides.get(rig, ())), duration])
+    setting = json.dumps([config.read_text(errors="replace"), list(options.overrides.get(rig, ())), duration,
+                          MISSING, TREND_SCALE])
     return hashlib.sha1(setting.encode()).hexdigest()[:10]
 
 
