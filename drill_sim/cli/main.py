@@ -175,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
                          ("lab", "bit.velocity_weakening.stribeck_speed=0.3:10")):
         fit.add_argument(f"--{rig}-fit", metavar="KEY=LOW:HIGH", action="append", default=[],
                          help=f"fit this {rig} value within its bounds, e.g. {example} (repeatable, at most 4; "
-                              f"default: calibrate.PARAMETERS)")
+                              f"default: the {rig} PARAMETERS of drill_sim/study/calibrate.py)")
     fit.add_argument("--write-configs", metavar="DIR",
                      help="also write paper_field.yaml / paper_lab.yaml into DIR (e.g. config)")
     study.set_defaults(handler=_cmd_study)
