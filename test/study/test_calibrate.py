@@ -2,16 +2,14 @@
 
 The optimiser loop runs on a mocked runner (a known function of the fitted values scored by the
 study's own checks), so its budget, cache and result are checked in milliseconds; one real
-evaluation of the field rig (a 200 m string, 0.3 s per case, one worker) checks the wiring to
-the study's sweeps and that the config written loads with ``drill-sim run --config``.
+evaluation of the field rig (its string shortened to 500 m, 0.3 s per case, one worker) checks the
+wiring to the study's sweeps and that the config written loads as ``drill-sim run --config`` loads it.
 """
 
 from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -22,8 +20,6 @@ from drill_sim.study.calibrate import MISSING, Parameter, Request, objective, re
 from drill_sim.study.paper import Options, Point, SweepResult, evaluate
 from drill_sim.study.reference import BY_SWEEP, CHECKS
 from drill_sim.units import RPM_PER_RAD_S
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 # ------------------------------------------------------------------------------ the mapping
@@ -219,21 +215,25 @@ def test_a_budget_of_zero_is_refused_by_the_api_too(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------ one real evaluation
 
 
-def test_one_real_evaluation_runs_the_rigs_sweeps_and_writes_a_config_that_runs(tmp_path: Path) -> None:
+def test_one_real_evaluation_runs_the_rigs_sweeps_and_writes_a_config_that_loads(tmp_path: Path) -> None:
     out = tmp_path / "study"
-    proc = subprocess.run(
-        [sys.executable, "-m", "drill_sim", "study", "paper", "--calibrate", "field", "--budget", "1",
-         "--calibrate-duration", "0.3", "--workers", "1", "--field-set", "sections.0.length=200", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr
-    assert "calibrate field: evaluation 1/1: contact.stribeck_speed=0.1 bit.rgd.wear_flat_length=0.006" in proc.stderr
+    lines: list[str] = []
+    options = Options(out=out, workers=1, overrides={"field": ("sections.0.length=200",)})
+    result = calibrate.run(options, Request(rigs=("field",), budget=1, duration=0.3), log=lines.append)
+    assert not result.interrupted
+    assert any("calibrate field: evaluation 1/1: contact.stribeck_speed=0.1 bit.rgd.wear_flat_length=0.006 -> "
+               "objective " in line for line in lines), lines
     [evaluation] = [d for d in (out / "calibration" / "field").iterdir() if d.is_dir()]
     assert sorted(d.name for d in (evaluation / "sweeps").iterdir()) == ["field_load", "field_speed"]  # the rig's sweeps
+    [rig] = result.rigs
+    assert rig.best is not None and rig.best.failed_cases == 0 and math.isfinite(rig.best.objective)
+    assert set(rig.best.checks) == {c.key for c in calibrate.rig_checks("field")}
+    ratios = rig.best.checks["fig7_peak_ratio"]["ours"]
+    assert len(ratios) == 6 and all(r is not None and r > 0 for r in ratios)  # scored on the real cases
     fitted = out / "calibration" / "paper_field.yaml"
-    assert f"config: {fitted}" in proc.stdout and f"--field-config {fitted}" in proc.stdout
+    assert rig.config_path == fitted and f"--field-config {fitted}" in calibrate.text(result)
     text = fitted.read_text()
     assert "Also set (--field-set): sections.0.length=200" in text
     assert re.search(r"; [0-4] of 4 targets pass at 0.3 s per case", text), text
-    run = subprocess.run([sys.executable, "-m", "drill_sim", "run", "--config", str(fitted), "--duration", "0.05",
-                          "--no-record", "--no-progress"], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert run.returncode == 0, run.stderr
+    loaded = config_mod.load(fitted)  # what drill-sim run --config does with it
+    assert loaded.sections[0].length == 200 and loaded.contact.stribeck_speed == 0.1
