@@ -1,10 +1,10 @@
 # The paper's field rig, calibrated: default.yaml with the values below fitted to the paper's figures
 # by `drill-sim study paper --calibrate` (drill_sim/study/calibrate.py states the procedure).
 # Command: drill-sim study paper --calibrate field --budget 4 --write-configs config
-# Date: 2026-12-16 22:21 UTC
+# Date: 2026-12-16 22:41 UTC
 # Evaluations: 4 of a budget of 4, each the rig's study sweeps at 40 s per case (scored from 20 s)
 #
-# Fitted (each bound physically defensible for the rig; why in PARAMETERS of calibrate.py):
+# Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --field-fit in the command):
 #   contact.stribeck_speed = 0.1   (start 0.1, bounds [0.02, 0.5], log)
 #   bit.rgd.wear_flat_length = 0.009   (start 0.006, bounds [0.002, 0.012])
 # Physical (not fitted): every other value, as the stock config has it.

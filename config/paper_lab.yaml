@@ -1,10 +1,10 @@
 # The paper's lab rig, calibrated: lab_scale.yaml with the values below fitted to the paper's figures
 # by `drill-sim study paper --calibrate` (drill_sim/study/calibrate.py states the procedure).
 # Command: drill-sim study paper --calibrate lab --budget 8 --write-configs config
-# Date: 2026-12-16 21:55 UTC
+# Date: 2026-12-16 22:41 UTC
 # Evaluations: 8 of a budget of 8, each the rig's study sweeps at 20 s per case (scored from 10 s)
 #
-# Fitted (each bound physically defensible for the rig; why in PARAMETERS of calibrate.py):
+# Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --lab-fit in the command):
 #   bit.velocity_weakening.kinetic_friction = 0.611   (start 0.5, bounds [0.2, 0.7])
 #   bit.velocity_weakening.stribeck_speed = 5.02   (start 2.8, bounds [0.3, 10], log)
 #   damping.stiffness_coefficient = 0.000156   (start 7.14e-05, bounds [3e-05, 0.001], log)

@@ -24,7 +24,8 @@ Procedure, for each rig:
    size of the miss when they fail; a point with no value (a diverged case) costs
    :data:`MISSING` (3, squared 9).
 4. :func:`scipy.optimize.minimize` with ``method="Nelder-Mead"`` and ``bounds`` on the unit
-   cube, from the stock value (clipped into the bounds), initial simplex steps of
+   cube, from the config's value (or :attr:`Parameter.start` when that is outside the
+   bounds, as the field's Stribeck speed of 0 is), initial simplex steps of
    :data:`SIMPLEX_STEP`, ``xatol`` :data:`X_TOLERANCE`: derivative-free, so the noise of a
    finite record does not mislead a gradient, and it spends its first ``n + 1`` evaluations
    exploring each parameter. A hard ``budget`` of distinct evaluations ends it; the best
@@ -32,11 +33,13 @@ Procedure, for each rig:
 
 Each evaluation's cases are kept in ``OUT/calibration/<rig>/<values>/`` (a study directory of
 that rig alone: its sweeps' specs, tables and bags) and its result appended to
-``OUT/calibration/<rig>/evaluations.jsonl``, so an interrupted calibration re-run with the
-same command replays the evaluations done (the optimiser is deterministic) and resumes the
-case that was running. The result is a full rig config per rig (:func:`fitted_config_text`):
-the stock config with the fitted values, its header stating the parameters, their bounds,
-the objective, every residual, the evaluation count, the command and the date.
+``OUT/calibration/<rig>/evaluations-<setting>.jsonl`` (one file per config, overrides,
+duration and objective constants), so an interrupted calibration re-run with the same command
+replays the evaluations done (the optimiser is deterministic) and resumes the case that was
+running; a larger ``budget`` goes on from where a smaller one stopped. The result is a full
+rig config per rig (:func:`fitted_config_text`): the stock config with the fitted values, its
+header stating the parameters, their bounds, the objective, every residual, the evaluation
+count, the command and the date.
 """
 
 from __future__ import annotations
@@ -430,7 +433,7 @@ def fitted_config_text(rig: str, config: Path, overrides: Sequence[str], result:
         f"# Evaluations: {len(result.evaluations)} of a budget of {budget}, each the rig's study sweeps at "
         f"{duration:g} s per case (scored from {duration / 2:g} s)",
         "#",
-        "# Fitted (each bound physically defensible for the rig; why in PARAMETERS of calibrate.py):",
+        f"# Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --{rig}-fit in the command):",
     ]
     for p in result.parameters:
         lines.append(f"#   {p.key} = {best.values[p.key]:g}   (start {result.start[p.key]:g}, "
