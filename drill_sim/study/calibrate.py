@@ -59,6 +59,7 @@ import numpy as np
 import yaml
 
 from drill_sim.config import ConfigError, apply_overrides, from_mapping, read_yaml
+from drill_sim.errors import DrillSimError
 
 from . import paper
 from .paper import CheckResult, Options, StudyError
@@ -301,12 +302,12 @@ class CalibrationResult:
 Runner = Callable[[str, dict[str, float], float], tuple[list[CheckResult], int, bool]]
 
 
-class _Interrupted(Exception):
-    pass
+class _Interrupted(DrillSimError):
+    """An evaluation was interrupted (Ctrl-C, SIGTERM): the fit stops, a re-run resumes it."""
 
 
-class _BudgetSpent(Exception):
-    pass
+class _BudgetSpent(DrillSimError):
+    """The budget of distinct evaluations is spent: ends the optimiser from inside its objective."""
 
 
 def evaluation_name(values: dict[str, float]) -> str:
