@@ -15,8 +15,10 @@ Figures, not assertions (targets live in the README, next to the figures this pr
   bag's size;
 * time to the first step with a warm and with a cold numba cache (separate processes);
 * peak memory (resident set) of this process;
-* with ``--node``: the ROS 2 node in ``realtime`` mode (late steps per 10 000) and in ``fast``
-  mode with recording against the headless simulator (:mod:`drill_sim.ros.bench`);
+* with ``--node``: the ROS 2 node in ``realtime`` mode beside ``drill-sim echo drill/state``
+  and a 100 Hz ``stiff_pi`` controller node (late steps per 10 000, lag p99, catch-up time
+  after one injected stall, step times) and in ``fast`` mode with recording against the
+  headless simulator (:mod:`drill_sim.ros.bench`);
 * with ``--live``: the cost of the live Foxglove server with nobody connected, in a ``fast``
   node and in a headless run (:func:`drill_sim.ros.bench.bench_live`).
 
@@ -170,7 +172,8 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
         "startup_warm_s": startup_seconds(False, config_path),
         "startup_cold_s": startup_seconds(True, config_path),
     }
-    figures["exponent"] = fitted_exponent([MeshFigure(**m) for m in figures["meshes"]])
+    # the exponent needs two meshes at least (`--elements` with no counts skips the study)
+    figures["exponent"] = fitted_exponent([MeshFigure(**m) for m in figures["meshes"]]) if len(counts) >= 2 else None
     figures["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if node_realtime_s is not None:
         from drill_sim.ros import bench as node_bench
@@ -202,7 +205,8 @@ def report(figures: dict) -> str:
         f"recording      drill-sim run, {r['seconds']:g} s: RTF {r['rtf_recording']:.2f} recording, "
         f"{r['rtf_no_record']:.2f} with --no-record ({100 * r['ratio']:.0f} %, in CPU time {100 * r['cpu_ratio']:.0f} %); "
         f"{r['per_sample_us']:.0f} µs per sample ({r['samples']} samples, {r['bag_mib']:.1f} MiB)",
-        f"exponent of step time vs elements: {figures['exponent']:.2f}",
+        (f"exponent of step time vs elements: {figures['exponent']:.2f}" if figures["exponent"] is not None
+         else "exponent of step time vs elements: not measured (fewer than two element counts)"),
         f"start-up to first step: warm cache {figures['startup_warm_s']:.2f} s, cold cache {figures['startup_cold_s']:.1f} s",
         f"peak memory: {figures['peak_memory_mib']:.0f} MiB",
     ]

@@ -1,15 +1,16 @@
 """Node figures of ``drill-sim bench --node`` (three runs on the same rig) and ``--live``.
 
 
-1. ``realtime`` node for ``--duration`` wall seconds (not recorded): real-time factor, late
-   steps per 10 000 (a step finished more than one publish period after real time reached
-   it), step-time percentiles, lag at the end;
+1. ``realtime`` node for ``--realtime-seconds`` wall seconds (not recorded) beside
+   ``drill-sim echo drill/state`` and a 100 Hz ``stiff_pi`` controller node (child
+   processes): real-time factor, late steps per 10 000 (a step finished more than one publish
+   period after its own wall deadline), lag percentiles, the catch-up time after one injected
+   stall, step-time percentiles (:func:`bench_realtime`);
 2. ``fast`` node recording to a temporary bag, for ``--fast-duration`` simulated seconds;
 3. the Simulator alone (``advance`` per publish period plus ``outputs()``, no ROS, no bag).
 
-The node runs in this process (same code path as ``sim_node``, same figures as its
-``diagnostics``); nothing subscribes, so DDS cost is the publishers' alone. Figures only: the
-machine's load decides them.
+The node runs in this process (same loop as ``sim_node``, same figures as its
+``diagnostics``), in a private ROS domain. Figures only: the machine's load decides them.
 
 ``--live`` (:func:`bench_live`): what the live Foxglove server costs with nobody connected, in
 ``fast`` mode (not recording) and in a headless run (``drill-sim run``'s loop, not recording):
@@ -19,22 +20,33 @@ server, alternating, ``repeats`` times (median and range of the paired ratios).
 
 from __future__ import annotations
 
+import math
 import os
+import random
+import signal
 import socket
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from drill_sim.errors import DrillSimError
+from drill_sim.io import topics as t
 from drill_sim.outputs import Outputs
 from drill_sim.ros import settings as st
+from drill_sim.ros import sim_node
+from drill_sim.ros.cil import ros_env
 from drill_sim.ros.sim_node import SimNode
+from drill_sim.shutdown import sigterm_as_interrupt
 from drill_sim.stepping.simulator import Simulator
 
 
@@ -46,34 +58,192 @@ def _node(mode: str, record: str, config: str, overrides: list[str], foxglove_po
     return SimNode(parameter_overrides=params)
 
 
-def bench_realtime(duration: float, config: str, overrides: list[str]) -> dict:
-    """``realtime`` node for ``duration`` wall seconds, not recorded."""
-    node = _node("realtime", "none", config, overrides)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    start = time.perf_counter()
-    try:
-        while time.perf_counter() - start < duration:
-            executor.spin_once(timeout_sec=0.05)
-        wall = time.perf_counter() - start
-        rt = node.realtime
-        steps = node.step_times.total_steps
-        late = rt.late_steps if rt else 0
-        p50, p99, p999, pmax = node.step_times.percentiles((50, 99, 99.9, 100))
-        return {
-            "wall_s": wall,
-            "simulated_s": node.now_s(),
-            "real_time_factor": node.now_s() / wall,
-            "steps": steps,
-            "late_steps": late,
-            "late_per_10000": 1e4 * late / max(steps, 1),
-            "lag_at_end_ms": 1e3 * (rt.lag(node.sim.state.steps, time.perf_counter()) if rt else float("nan")),
-            "batch_time_ms": {"p50": p50 * 1e3, "p99": p99 * 1e3, "p99.9": p999 * 1e3, "max": pmax * 1e3},
-        }
-    finally:
-        executor.remove_node(node)
-        node.close()
-        node.destroy_node()
+STALL_S = 0.5  # the one stall injected into the realtime run [s of wall time]
+COMPANION_START_S = 60.0  # longest wait for the echo and the controller to connect (start-up on a loaded machine)
+
+
+class _Companions:
+    """``drill-sim echo drill/state`` and a 100 Hz ``stiff_pi`` controller node, as child processes.
+
+    Their output goes to files in ``directory`` (the echo's: one line per state it printed).
+    :meth:`stop` ends both (SIGINT, then SIGKILL after 5 s); it is safe to call at any point.
+    """
+
+    def __init__(self, directory: Path, domain: int, config: str) -> None:
+        env = ros_env(domain)
+        self.directory = directory
+        self.echo_out = directory / "echo.out"
+        controller = [sys.executable, "-m", "drill_sim.ros.controller_node", "--ros-args",  # = the stiff_pi entry point
+                      "-p", "controller:=stiff_pi", "-p", "trigger:=timer", "-p", "rate:=100.0",
+                      "-p", "speed_setpoint:=9.0"] + (["-p", f"config:={config}"] if config else [])
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._files: list[Any] = []
+        try:
+            self._start("echo", [sys.executable, "-m", "drill_sim", "echo", "drill/state"], env, self.echo_out)
+            self._start("stiff_pi", controller, env, directory / "stiff_pi.out")
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self, name: str, args: list[str], env: dict[str, str], out: Path) -> None:
+        stdout = open(out, "wb")  # noqa: SIM115 - closed in stop()
+        self._files.append(stdout)
+        err = open(self.directory / f"{name}.err", "wb")  # noqa: SIM115 - closed in stop()
+        self._files.append(err)
+        self.procs[name] = subprocess.Popen(args, stdout=stdout, stderr=err, env=env, stdin=subprocess.DEVNULL)
+
+    def check_alive(self) -> None:
+        for name, proc in self.procs.items():
+            if proc.poll() is not None:
+                raise DrillSimError(f"bench --node: {name} exited with code {proc.returncode}: {self.tail(name)}")
+
+    def tail(self, name: str) -> str:
+        text = (self.directory / f"{name}.err").read_text(errors="replace").strip().splitlines()
+        return text[-1] if text else "(no output)"
+
+    def echo_lines(self) -> int:
+        with open(self.echo_out, "rb") as out:
+            return sum(1 for _ in out)
+
+    def stop(self) -> dict[str, int | None]:
+        """End both; returns each one's exit code (None: had to be killed)."""
+        codes: dict[str, int | None] = {}
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for name, proc in self.procs.items():
+            try:
+                codes[name] = proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+                codes[name] = None
+        for f in self._files:
+            f.close()
+        self._files.clear()
+        return codes
+
+
+def _wait_for_companions(node: SimNode, executor: SingleThreadedExecutor, companions: _Companions) -> None:
+    """Until the echo and the controller subscribe to drill/state and the controller's commands arrive."""
+    deadline = time.monotonic() + COMPANION_START_S
+    torque = t.TOP_DRIVE_TORQUE_CMD.name
+    while node._state_pub.get_subscription_count() < 2 or node.inputs.received[torque] == 0:
+        companions.check_alive()
+        if time.monotonic() > deadline:
+            raise DrillSimError(f"bench --node: the echo and the stiff_pi controller did not connect within "
+                                f"{COMPANION_START_S:g} s ({node._state_pub.get_subscription_count()} subscriber(s) "
+                                f"to drill/state, {node.inputs.received[torque]} torque commands)")
+        executor.spin_once(timeout_sec=0.1)
+
+
+def _percentiles_ms(values: list[float], qs: tuple[float, ...] = (50, 99, 100)) -> dict[str, float]:
+    names = {50: "p50", 99: "p99", 99.9: "p99.9", 100: "max"}
+    if not values:
+        return {names[q]: math.nan for q in qs}
+    return {names[q]: 1e3 * float(v) for q, v in zip(qs, np.percentile(values, qs), strict=True)}
+
+
+def bench_realtime(duration: float, config: str, overrides: list[str], domain: int) -> dict[str, Any]:
+    """``realtime`` node for ``duration`` wall seconds beside ``drill-sim echo drill/state`` and ``stiff_pi``.
+
+    The node runs in this process through :func:`~drill_sim.ros.sim_node.spin`, the loop of
+    ``sim_node``; the echo and a 100 Hz stiff-pipe controller node (timer trigger, setpoint
+    9 rad/s, commanding torque) run as child processes in the private ROS domain ``domain``.
+    The realtime clock starts once both are connected. At a third of the run one callback
+    blocks the loop for :data:`STALL_S`; the catch-up time is from its end to the first
+    sample published less than one publish period behind real time. Late steps and lag
+    percentiles are given outside that window (from the stall to the catch-up) and for the
+    whole run; the lag is sampled at every published sample (its wall time minus the deadline
+    of its step).
+    """
+    load_start = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        companions = _Companions(Path(tmp), domain, config)
+        node: SimNode | None = None
+        executor = SingleThreadedExecutor()
+        try:
+            node = _node("realtime", "none", config, overrides)
+            executor.add_node(node)
+            _wait_for_companions(node, executor, companions)
+            executor.remove_node(node)  # spin() adds it again
+            figures = _paced_run(node, executor, duration)
+            companions.check_alive()
+            figures["echo_states_printed"] = companions.echo_lines()
+        finally:
+            codes = companions.stop()
+            if node is not None:
+                if node in executor.get_nodes():
+                    executor.remove_node(node)
+                node.close()
+                node.destroy_node()
+    figures["companion_exit_codes"] = codes
+    figures["load_average_1min"] = {"start": load_start[0], "end": os.getloadavg()[0]}
+    return figures
+
+
+def _paced_run(node: SimNode, executor: SingleThreadedExecutor, duration: float) -> dict[str, Any]:
+    samples: list[tuple[float, float]] = []  # (wall time, lag) at each published sample
+    stall: dict[str, float] = {}
+    sample_done = node._sample_done
+
+    def sampled(period: float) -> None:
+        sample_done(period)
+        if node.realtime is not None:
+            now = time.perf_counter()
+            lag = now - node.realtime.deadline(node.sim.state.steps)
+            samples.append((now, lag))
+            if "end" in stall and "caught_up" not in stall and lag < node.publish_period:
+                stall["caught_up"], stall["late_caught_up"] = now, node.realtime.late_steps
+
+    def block() -> None:  # a callback that blocks the loop
+        timer.cancel()
+        stall["start"], stall["late_start"] = time.perf_counter(), node.realtime.late_steps if node.realtime else 0
+        time.sleep(STALL_S)
+        stall["end"] = time.perf_counter()
+
+    node._sample_done = sampled  # type: ignore[method-assign]
+    timer = node.create_timer(duration / 3, block)
+    received = sum(node.inputs.received.values())
+    cpu, start = time.process_time(), time.perf_counter()
+    sim_node.spin(node, executor, lambda: time.perf_counter() - start >= duration)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    rt = node.realtime
+    assert rt is not None
+    steps = node.step_times.total_steps
+    if "caught_up" in stall:
+        window = (stall["start"], stall["caught_up"])
+        stall_late = int(stall["late_caught_up"] - stall["late_start"])
+    else:  # never caught up (or no stall): everything from the stall on counts as its window
+        window = (stall.get("start", math.inf), math.inf)
+        stall_late = rt.late_steps - int(stall.get("late_start", rt.late_steps))
+    outside = [lag for when, lag in samples if not window[0] <= when <= window[1]]
+    late = rt.late_steps - stall_late
+    p50, p99, p999, pmax = node.step_times.percentiles((50, 99, 99.9, 100))
+    return {
+        "wall_s": wall,
+        "simulated_s": node.now_s(),
+        "real_time_factor": node.now_s() / wall,
+        "steps": steps,
+        "late_steps": late,  # outside the injected stall's window
+        "late_per_10000": 1e4 * late / max(steps, 1),
+        "late_steps_total": rt.late_steps,
+        "late_per_10000_total": 1e4 * rt.late_steps / max(steps, 1),
+        "lag_ms": _percentiles_ms(outside),
+        "lag_ms_whole_run": _percentiles_ms([lag for _, lag in samples]),
+        "lag_at_end_ms": 1e3 * rt.lag(node.sim.state.steps, time.perf_counter()),
+        "samples": len(samples),
+        "stall": {
+            "injected_s": STALL_S if "end" in stall else None,
+            "at_s": stall["start"] - start if "start" in stall else None,
+            "late_steps": stall_late,
+            "catch_up_s": stall["caught_up"] - stall["end"] if "caught_up" in stall else None,
+        },
+        "step_time_ms": {"p50": p50 * 1e3, "p99": p99 * 1e3, "p99.9": p999 * 1e3, "max": pmax * 1e3},
+        "cpu_share": cpu / wall,  # of one core, this process (the node and its DDS threads)
+        "commands_received": sum(node.inputs.received.values()) - received,
+        "commands_refused": node.inputs.refused,
+    }
 
 
 def bench_fast(sim_seconds: float, config: str, overrides: list[str]) -> dict:
@@ -238,16 +408,22 @@ def report_live(figures: dict[str, Any]) -> list[str]:
 
 
 def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict[str, Any]:
-    """All three, in one ROS context; ``realtime_seconds`` 0 skips the realtime run."""
+    """All three, in one ROS context on a private domain; ``realtime_seconds`` 0 skips the realtime run.
+
+    SIGTERM ends it like Ctrl-C: the child processes of the realtime run are stopped either way.
+    """
     config = config or str(st.default_config_path() or "")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init()
-    try:
-        figures: dict[str, Any] = {"realtime": bench_realtime(realtime_seconds, config, []) if realtime_seconds > 0 else None}
-        figures["fast_recording"] = bench_fast(fast_seconds, config, [])
-        figures["headless"] = bench_headless(fast_seconds, config, [])
-    finally:
-        rclpy.try_shutdown()
+    domain = random.SystemRandom().randint(1, 200)  # nothing else on the machine hears it, nor it them
+    with sigterm_as_interrupt():
+        rclpy.init(domain_id=domain)
+        try:
+            figures: dict[str, Any] = {
+                "realtime": bench_realtime(realtime_seconds, config, [], domain) if realtime_seconds > 0 else None}
+            figures["fast_recording"] = bench_fast(fast_seconds, config, [])
+            figures["headless"] = bench_headless(fast_seconds, config, [])
+        finally:
+            rclpy.try_shutdown()
     figures["fast_over_headless"] = (figures["fast_recording"]["real_time_factor"]
                                      / figures["headless"]["real_time_factor"])
     return figures
@@ -257,13 +433,24 @@ def report(figures: dict) -> list[str]:
     lines = []
     rt = figures["realtime"]
     if rt is not None:
-        b = rt["batch_time_ms"]
+        b, lag, whole, stall = rt["step_time_ms"], rt["lag_ms"], rt["lag_ms_whole_run"], rt["stall"]
+        catch_up = (f"caught up {1e3 * stall['catch_up_s']:.0f} ms after it" if stall["catch_up_s"] is not None
+                    else "not caught up by the end of the run" if stall["injected_s"] else "no stall injected")
+        load = rt["load_average_1min"]
         lines += [
-            f"realtime node   {rt['wall_s']:.0f} s wall: RTF {rt['real_time_factor']:.3f}, late steps "
-            f"{rt['late_steps']} of {rt['steps']} ({rt['late_per_10000']:.1f} per 10 000), lag at end "
+            f"realtime node   {rt['wall_s']:.0f} s wall beside drill-sim echo drill/state and a 100 Hz stiff_pi node "
+            f"(load average {load['start']:.2f} -> {load['end']:.2f}): RTF {rt['real_time_factor']:.3f}",
+            f"                late steps {rt['late_steps']} of {rt['steps']} ({rt['late_per_10000']:.1f} per 10 000) "
+            f"outside the injected stall; {rt['late_steps_total']} ({rt['late_per_10000_total']:.1f} per 10 000) "
+            "with it",
+            f"                lag p50 {lag['p50']:.2f} ms, p99 {lag['p99']:.2f} ms, max {lag['max']:.1f} ms outside "
+            f"the stall (whole run: p99 {whole['p99']:.2f} ms, max {whole['max']:.0f} ms); at the end "
             f"{rt['lag_at_end_ms']:.1f} ms",
-            f"                batch time p50 {b['p50']:.2f} ms, p99 {b['p99']:.2f} ms, p99.9 {b['p99.9']:.2f} ms, "
-            f"max {b['max']:.1f} ms",
+            f"                stall of {1e3 * (stall['injected_s'] or 0):.0f} ms (a blocking callback) at "
+            f"{stall['at_s'] or 0:.0f} s: {stall['late_steps']} late steps, {catch_up}",
+            f"                step time (batch mean) p50 {b['p50']:.2f} ms, p99 {b['p99']:.2f} ms, p99.9 "
+            f"{b['p99.9']:.2f} ms, max {b['max']:.1f} ms; CPU {100 * rt['cpu_share']:.0f} % of a core; "
+            f"{rt['commands_received']} commands in, echo printed {rt['echo_states_printed']} states",
         ]
     f, h = figures["fast_recording"], figures["headless"]
     lines += [

@@ -13,6 +13,8 @@ are simulated time.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from builtin_interfaces.msg import Time
 from drill_sim_msgs.msg import DrillState, LateralState, LateralStation
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
@@ -73,14 +75,18 @@ def lateral_state(out: Outputs) -> LateralState:
     return LateralState(header=header(out.time), stations=stations)
 
 
+#: The stock-type output topics of a sample, each with its message builder, keyed by relative topic name.
+SCALAR_BUILDERS: dict[str, Callable[[Outputs], Float64 | WrenchStamped]] = {
+    t.BIT_RPM.name: lambda out: float64(out.bit_rpm),
+    t.BIT_WOB.name: lambda out: float64(out.wob),
+    t.BIT_TOB.name: lambda out: float64(out.tob),
+    t.TOP_DRIVE_SPEED.name: lambda out: float64(out.top_drive_speed),
+    t.TOP_DRIVE_TORQUE.name: lambda out: float64(out.motor_torque),
+    t.HOOK_LOAD.name: lambda out: float64(out.hook_load),
+    t.BIT_WRENCH.name: wrench,
+}
+
+
 def scalar_messages(out: Outputs) -> dict[str, Float64 | WrenchStamped]:
     """The stock-type output messages of one sample, keyed by relative topic name."""
-    return {
-        t.BIT_RPM.name: float64(out.bit_rpm),
-        t.BIT_WOB.name: float64(out.wob),
-        t.BIT_TOB.name: float64(out.tob),
-        t.TOP_DRIVE_SPEED.name: float64(out.top_drive_speed),
-        t.TOP_DRIVE_TORQUE.name: float64(out.motor_torque),
-        t.HOOK_LOAD.name: float64(out.hook_load),
-        t.BIT_WRENCH.name: wrench(out),
-    }
+    return {name: build(out) for name, build in SCALAR_BUILDERS.items()}

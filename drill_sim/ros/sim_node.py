@@ -9,10 +9,14 @@ publish period later on the same clock, so stamps, ``/clock`` and the bag never 
 
 Modes (parameter ``mode``):
 
-* ``realtime``: a timer at the publish rate; each tick steps the physics in a catch-up batch
-  up to the wall time (rclpy timers jitter by milliseconds, so one step per tick would drift),
-  publishing every sample whose time was crossed. Late steps are counted and the lag is
-  reported and warned about, never hidden.
+* ``realtime``: the spin loop paces the physics to the wall clock
+  (:class:`~drill_sim.stepping.timing.RealtimePacer`): it serves callbacks until the next
+  batch of steps is due (a batch ends at the next publish boundary or after a quarter of a
+  publish period of steps), runs it, publishes the sample the moment its step is done, and
+  never runs ahead of real time. Behind the wall clock (a stall, a blocking callback) it runs
+  batches back to back, letting callbacks in every :data:`BATCH_BUDGET_S`, until it has caught
+  up. Late steps (finished more than one publish period after their own wall deadline) are
+  counted and the lag is reported and warned about, never hidden.
 * ``fast``: steps as fast as it can, one publish period at a time, publishing ``/clock`` and
   every topic, and lets the executor run queued callbacks (commands, services) in between.
 * ``lockstep``: advances one control period only when asked: on ``~/step`` (``periods``
@@ -54,6 +58,7 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ConditionReachedException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
@@ -79,9 +84,9 @@ from drill_sim.ros import settings as st
 from drill_sim.ros.commands import CommandInputs
 from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
 from drill_sim.outputs import Outputs
-from drill_sim.shutdown import StopRequest, stop_on_signals
+from drill_sim.shutdown import stop_on_signals
 from drill_sim.stepping.simulator import Simulator
-from drill_sim.stepping.timing import RateMeter, RealtimeClock, StepTimes
+from drill_sim.stepping.timing import RateMeter, RealtimeClock, RealtimePacer, StepTimes
 from drill_sim.stepping.warmup import warm_up
 from drill_sim.stepping.watchdog import Watchdog
 
@@ -89,6 +94,8 @@ NODE_NAME = "sim_node"
 DIAGNOSTICS_PERIOD_S = 1.0  # wall clock
 LAG_WARN_S = 0.25  # realtime: warn when this far behind the wall clock
 BATCH_BUDGET_S = 0.05  # realtime: longest catch-up batch before callbacks get a turn
+MAX_WAIT_PERIODS = 0.25  # realtime: longest a due step waits for its batch, in publish periods
+STOP_POLL_S = 0.05  # realtime and lockstep: longest wait before the stop flag is looked at again
 LOG_THROTTLE_S = 5.0
 MAX_STEP_S = 60.0  # simulated seconds one ~/step may ask for
 DRAIN_BUDGET_S = 0.02  # fast mode: wall seconds of callbacks between two publish periods
@@ -144,10 +151,6 @@ class SimNode(Node):
         self.create_service(Step, "~/step", self._on_step)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._publish(self._last_outputs)  # the initial state, t = 0
-        if self.mode is st.Mode.REALTIME:
-            # ticks at a quarter of the publish period: a step due just after a tick then waits
-            # ~publish_period/4 + timer jitter, well inside the one-period lateness bound
-            self.create_timer(self.publish_period / 4, self._realtime_tick)
         self.get_logger().info(
             f"{self.mode.value} mode, dt {dt * 1e3:g} ms, publishing every {self.publish_period * 1e3:g} ms"
             + (f", control period {self.control_steps * dt * 1e3:g} ms" if self.mode is st.Mode.LOCKSTEP else "")
@@ -172,22 +175,31 @@ class SimNode(Node):
     def _recording_failed(self, message: str) -> None:
         self.get_logger().error(f"{message}; the rig keeps running unrecorded")
 
+    def _publisher(self, msg_type: Any, name: str, qos: Any) -> Any:
+        # No QoS event handlers on the node's own publishers: each is a waitable that every
+        # executor wait adds to its wait set (the node's 22 of them cost ~0.5 ms of CPU per wait,
+        # two thirds of it), and a subscriber asking for incompatible QoS is warned about on its
+        # own side by its subscription's default handler. The command subscriptions keep theirs.
+        return self.create_publisher(msg_type, name, qos,
+                                     event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
     def _create_publishers(self) -> None:
         # QoS from drill_sim.io.topics: the same profile the recorder writes as offered QoS
         self._scalar_pubs = {
-            topic.name: self.create_publisher(WrenchStamped if topic is t.BIT_WRENCH else Float64, topic.name,
-                                              conv.qos(topic))
+            topic.name: (self._publisher(WrenchStamped if topic is t.BIT_WRENCH else Float64, topic.name,
+                                         conv.qos(topic)), conv.SCALAR_BUILDERS[topic.name])
             for topic in (t.BIT_RPM, t.BIT_WOB, t.BIT_TOB, t.TOP_DRIVE_SPEED, t.TOP_DRIVE_TORQUE, t.HOOK_LOAD,
                           t.BIT_WRENCH)
         }
-        self._state_pub = self.create_publisher(DrillState, t.DRILL_STATE_TOPIC.name, conv.qos(t.DRILL_STATE_TOPIC))
-        self._lateral_pub = self.create_publisher(LateralState, t.LATERAL_STATE_TOPIC.name,
-                                                  conv.qos(t.LATERAL_STATE_TOPIC))
+        assert not any(t.topic(name).latched for name in self._scalar_pubs)  # _publish may skip them
+        assert not t.LATERAL_STATE_TOPIC.latched
+        self._state_pub = self._publisher(DrillState, t.DRILL_STATE_TOPIC.name, conv.qos(t.DRILL_STATE_TOPIC))
+        self._lateral_pub = self._publisher(LateralState, t.LATERAL_STATE_TOPIC.name, conv.qos(t.LATERAL_STATE_TOPIC))
         out = conv.qos(t.DIAGNOSTICS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, t.DIAGNOSTICS.name, out)
-        self._config_pub = self.create_publisher(String, t.CONFIG.name, conv.qos(t.CONFIG))
+        self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS.name, out)
+        self._config_pub = self._publisher(String, t.CONFIG.name, conv.qos(t.CONFIG))
         self._config_pub.publish(conv.string(cfg.dump(self.sim.config)))
-        self._clock_pub = (self.create_publisher(Clock, "/clock", out)
+        self._clock_pub = (self._publisher(Clock, "/clock", out)
                            if self.mode in (st.Mode.FAST, st.Mode.LOCKSTEP) else None)
 
     # ------------------------------------------------------------------ time and publishing
@@ -201,16 +213,27 @@ class SimNode(Node):
         return replace(out, time=out.time + self._offset) if self._offset else out
 
     def _publish(self, out: Outputs, record: bool = True) -> None:
+        """One sample on every output topic (and into the bag).
+
+        A message for a volatile topic nobody subscribes to is neither built nor published
+        unless it is recorded: it would reach no one (a later subscriber of a volatile topic
+        gets only later samples anyway), and building them all cost ~0.2 ms a sample. The
+        latched ``drill/state`` always goes out, for a controller that joins later.
+        """
         if self._clock_pub is not None:
             self._clock_pub.publish(conv.clock(out.time))
-        messages: dict[str, Any] = dict(conv.scalar_messages(out))
-        for name, msg in messages.items():
-            self._scalar_pubs[name].publish(msg)
-        messages[t.LATERAL_STATE_TOPIC.name] = lateral = conv.lateral_state(out)
+        recording = record and self.recorder is not None
+        messages: dict[str, Any] = {}
+        for name, (publisher, build) in self._scalar_pubs.items():
+            if recording or publisher.get_subscription_count():
+                messages[name] = message = build(out)
+                publisher.publish(message)
+        if recording or self._lateral_pub.get_subscription_count():
+            messages[t.LATERAL_STATE_TOPIC.name] = lateral = conv.lateral_state(out)
+            self._lateral_pub.publish(lateral)
         messages[t.DRILL_STATE_TOPIC.name] = state = conv.drill_state(out)
-        self._lateral_pub.publish(lateral)
         self._state_pub.publish(state)
-        if record and self.recorder is not None:  # what was published, serialised once in C
+        if recording and self.recorder is not None:  # what was published, serialised once in C
             self.recorder.write_serialized(seconds_to_ns(out.time),
                                            [(name, serialize_message(msg)) for name, msg in messages.items()])
         if self.live is not None:  # nobody connected: one test, nothing serialised
@@ -269,30 +292,22 @@ class SimNode(Node):
             self.get_logger().warning(f"watchdog: no command for {self.watchdog.timeout:g} s at t = {out.time:.3f} s; "
                                       f"action {self.watchdog.action.value}")
 
-    def _realtime_tick(self) -> None:
-        if self.realtime is None:  # real time starts at the first tick, not at construction
-            self.realtime = RealtimeClock(self.sim.dt, self.publish_period, self.sim.state.steps)
-        rt, sim = self.realtime, self.sim
-        now = time.perf_counter()
-        if self.failing:  # retry one step per tick, republish the last good state (not recorded again)
-            if not self._run_steps(1):
-                self._publish(self._last_outputs, record=False)
-                return
-            rt.restart(sim.state.steps)  # recovered: do not sprint to make up the stalled time
-        due = rt.due_step(now)
-        deadline = now + BATCH_BUDGET_S
-        while sim.state.steps < due:
-            first = sim.state.steps
-            to_boundary = self.decimation - first % self.decimation
-            ok = self._run_steps(min(due - first, to_boundary))
-            rt.finished(first, sim.state.steps, time.perf_counter())
-            if self._stopped:
-                return
-            if sim.state.steps % self.decimation == 0 and sim.state.steps != first:
-                self._sample_done(self.publish_period)
-            if not ok or time.perf_counter() > deadline:
-                break
-        lag = rt.lag(sim.state.steps, time.perf_counter())
+    def _retry_failed_step(self) -> None:
+        """Realtime, after a solver error: one step; on success real time restarts from here."""
+        first = self.sim.state.steps
+        if not self._run_steps(1):
+            self._publish(self._last_outputs, record=False)  # the last good state again, not recorded again
+            return
+        if self.realtime is not None:
+            self.realtime.restart(self.sim.state.steps)  # recovered: do not sprint to make up the stalled time
+        if self.sim.state.steps % self.decimation == 0 and self.sim.state.steps != first:
+            self._sample_done(self.publish_period)
+
+    def _warn_if_lagging(self) -> None:
+        rt = self.realtime
+        if rt is None:
+            return
+        lag = rt.lag(self.sim.state.steps, time.perf_counter())
         if lag > LAG_WARN_S:
             self._warn_throttled("lag", f"{lag:.2f} s behind real time ({rt.late_steps} late steps so far); "
                                         "the rig is too slow for real time on this machine")
@@ -460,17 +475,61 @@ def run_ready_callbacks(executor: SingleThreadedExecutor, budget_s: float = DRAI
     return ran
 
 
-def spin(node: SimNode, executor: SingleThreadedExecutor, stop: StopRequest) -> None:
-    """Run the node until a stop signal or an external shutdown."""
-    node.should_stop = lambda: stop.requested
+class _RealtimeRig:
+    """The node as :class:`~drill_sim.stepping.timing.RealtimePacer` drives it, with its executor."""
+
+    def __init__(self, node: SimNode, executor: SingleThreadedExecutor) -> None:
+        self.node, self.executor = node, executor
+
+    @property
+    def steps(self) -> int:
+        return self.node.sim.state.steps
+
+    def run(self, count: int) -> bool:
+        node = self.node
+        first = node.sim.state.steps
+        ok = node._run_steps(count)
+        if node._stopped:
+            return False
+        if node.sim.state.steps % node.decimation == 0 and node.sim.state.steps != first:
+            node._sample_done(node.publish_period)
+            node._warn_if_lagging()
+        return ok
+
+    def wait(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=min(seconds, STOP_POLL_S))
+
+    def serve(self) -> None:
+        run_ready_callbacks(self.executor)
+
+
+def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]) -> None:
+    """Run the node until ``should_stop()`` (a stop signal) or an external shutdown.
+
+    The executor is served from this loop in every mode (callbacks never run during a batch).
+    Realtime mode starts its clock here, once the kernels are compiled and the node is built.
+    """
+    node.should_stop = should_stop
     executor.add_node(node)
+    context = executor.context
     if node.mode is st.Mode.FAST:
-        while not stop.requested and rclpy.ok():
+        while not should_stop() and context.ok():
             node.advance_period()
             run_ready_callbacks(executor)  # commands, services, the diagnostics timer
+    elif node.mode is st.Mode.REALTIME:
+        node.realtime = RealtimeClock(node.sim.dt, node.publish_period, node.sim.state.steps)
+        pacer = RealtimePacer(node.realtime, node.decimation, MAX_WAIT_PERIODS * node.publish_period, BATCH_BUDGET_S)
+        rig = _RealtimeRig(node, executor)
+        while not should_stop() and context.ok():
+            if node.failing:  # retry one step per wake-up
+                node._retry_failed_step()
+                if node.failing:
+                    rig.wait(node.publish_period)
+            else:
+                pacer.cycle(rig)
     else:
-        while not stop.requested and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+        while not should_stop() and context.ok():
+            executor.spin_once(timeout_sec=STOP_POLL_S)
 
 
 def main(args: list[str] | None = None) -> int:
@@ -487,7 +546,7 @@ def main(args: list[str] | None = None) -> int:
         code = 0
         try:
             node = SimNode()
-            spin(node, SingleThreadedExecutor(), stop)
+            spin(node, SingleThreadedExecutor(), lambda: stop.requested)
             if stop.requested:
                 node.get_logger().info(f"stopping on signal {stop.signum}")
         except DrillSimError as err:

@@ -1,8 +1,10 @@
-"""Wall-clock bookkeeping for the node: step-time percentiles, late steps, real-time factor.
+"""Wall-clock bookkeeping and pacing for the node: step-time percentiles, late steps, real-time factor.
 
-Kept apart from the node so that the benchmark reports exactly what ``diagnostics`` reports.
-A step is *late* when it finishes more than one publish period after the wall time at which
-real time reached it (start + k·Δt): its sample then reaches subscribers noticeably late.
+Kept apart from the node so that the benchmark reports exactly what ``diagnostics`` reports,
+and so that the pacing of ``realtime`` mode (:class:`RealtimePacer`) can be tested on a fake
+clock. A step is *late* when it finishes more than one publish period after its own wall
+deadline, the wall time at which real time reached it (start + k·Δt): its sample then
+reaches subscribers noticeably late.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -46,6 +50,10 @@ class RealtimeClock:
         self.wall_start = time.perf_counter()
         self.start_step = step
 
+    def deadline(self, step: int) -> float:
+        """The wall time at which real time reaches step ``step``."""
+        return self.wall_start + (step - self.start_step) * self.dt
+
     def due_step(self, now: float) -> int:
         """The step index real time has reached at wall time ``now``."""
         return self.start_step + int((now - self.wall_start) / self.dt)
@@ -59,6 +67,90 @@ class RealtimeClock:
         # step k is late if now - (wall_start + (k - start_step)·dt) > late_after
         late_below = self.start_step + (now - self.wall_start - self.late_after) / self.dt
         self.late_steps += max(0, min(last, math.ceil(late_below) - 1) - first)
+
+
+class PacedRig(Protocol):
+    """What :class:`RealtimePacer` drives: a stepper plus a way to serve the outside world."""
+
+    @property
+    def steps(self) -> int:
+        """Steps simulated so far."""
+
+    def run(self, count: int) -> bool:
+        """Simulate ``count`` steps (never across a publish boundary; publishes when one is reached).
+
+        False when the batch ended early or failed (stop request, solver error): the pacer then
+        ends its cycle.
+        """
+
+    def wait(self, seconds: float) -> None:
+        """Serve callbacks for up to ``seconds`` (may return sooner, e.g. after one callback)."""
+
+    def serve(self) -> None:
+        """Serve the callbacks that are ready now, briefly."""
+
+
+class RealtimePacer:
+    """Paces a :class:`PacedRig` to the wall clock: never ahead of it, caught up at full speed when behind.
+
+    Each :meth:`cycle` either waits, serving callbacks, until the next batch is due, or runs
+    every step that is due (split at publish boundaries, so each sample goes out as soon as its
+    step is done), for at most ``budget`` wall seconds before callbacks get a turn. A batch is
+    due when its last step is: a batch ends at the next publish boundary or after
+    ``1 + max_wait // dt`` steps, whichever comes first, so no step waits more than
+    ``max_wait`` for its batch to start and each sample is computed the moment real time
+    reaches it. Behind the wall clock (a stall, a blocking callback, a slow stretch) batches
+    follow each other without waiting until the rig has caught up, so a lag is made up at the
+    rig's full speed rather than carried. Lateness is counted by the :class:`RealtimeClock`
+    against each step's own deadline.
+
+    The pacing runs in the loop that also serves the executor, not in an rclpy timer: a
+    wait-set rebuild costs about 0.3-1 ms of CPU here, so a timer at a fraction of the publish
+    period spent much of a core on empty wake-ups, and under load the rig settled at a
+    constant lag instead of catching up. Waking only when a batch is due costs one wait per
+    batch, and commands, services and parameters are handled in the same thread, between
+    batches, so they never race a batch.
+    """
+
+    def __init__(self, clock: RealtimeClock, decimation: int, max_wait: float, budget: float,
+                 now: Callable[[], float] = time.perf_counter) -> None:
+        self.clock = clock
+        self.decimation = decimation
+        self.group = 1 + max(0, int(max_wait / clock.dt + 1e-9))  # steps per batch when on time
+        self.budget = budget
+        self.now = now
+
+    def batch_end(self, step: int) -> int:
+        """The last step of the batch that starts after ``step``."""
+        boundary = step + self.decimation - step % self.decimation
+        return min(step + self.group, boundary)
+
+    def wake_time(self, step: int) -> float:
+        """Wall time at which the batch after ``step`` is due."""
+        return self.clock.deadline(self.batch_end(step))
+
+    def cycle(self, rig: PacedRig) -> None:
+        """Wait for the next batch, or run what is due (for at most ``budget``), then let callbacks in if behind."""
+        now = self.now()
+        step = rig.steps
+        wake = self.wake_time(step)
+        if now < wake:
+            rig.wait(wake - now)
+            return
+        budget_end = now + self.budget
+        due = max(self.clock.due_step(now), self.batch_end(step))  # the same step, whatever the rounding
+        while step < due:
+            ok = rig.run(min(due - step, self.decimation - step % self.decimation))
+            now = self.now()
+            self.clock.finished(step, rig.steps, now)
+            step = rig.steps
+            if not ok:
+                return
+            if now >= budget_end:
+                break
+            due = self.clock.due_step(now)  # catching up: what fell due meanwhile, in the same budget
+        if step < self.clock.due_step(self.now()):
+            rig.serve()  # still behind: commands and services get a turn between catch-up batches
 
 
 class RateMeter:

@@ -58,10 +58,8 @@ def test_the_realtime_clock_starts_after_the_kernels_are_ready(monkeypatch: pyte
         node = sim_node.SimNode(context=context, parameter_overrides=[
             Parameter("mode", value="realtime"), Parameter("record", value="none"), Parameter("set", value=SHORT)])
         executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
         deadline = time.monotonic() + 1.5
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        sim_node.spin(node, executor, lambda: time.monotonic() > deadline)  # sim_node's own loop
         clock = node.realtime
         assert clock is not None and first.ready_at is not None
         assert clock.wall_start >= first.ready_at  # real time starts once the kernels are ready

@@ -1,0 +1,72 @@
+"""Realtime mode in sim_node's own loop (:func:`drill_sim.ros.sim_node.spin`), in this process.
+
+Hostile: a callback that blocks the loop for half a second. The steps due meanwhile are
+counted late, the node catches up instead of carrying the lag, commands keep being taken and
+nothing crashes. Behaviour, not speed: the rig is the short one (far faster than real time
+on any machine that runs the suite), and the checks leave seconds of slack.
+"""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosharness import SHORT, free_domain
+from std_msgs.msg import Float64
+
+from drill_sim.ros import sim_node
+
+pytestmark = pytest.mark.ros
+
+STALL_S = 0.5
+
+
+@pytest.mark.slow
+def test_a_blocking_callback_is_caught_up_counted_and_commands_still_arrive() -> None:
+    context = Context()
+    rclpy.init(context=context, domain_id=free_domain())
+    node = helper = None
+    try:
+        node = sim_node.SimNode(context=context, parameter_overrides=[
+            Parameter("mode", value="realtime"), Parameter("record", value="none"), Parameter("set", value=SHORT)])
+        helper = Node("test_commander", context=context)
+        speed_cmd = helper.create_publisher(Float64, "top_drive/speed_cmd", 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(helper)  # its timers run in the node's loop, between batches, like any callback
+        stall: dict[str, float] = {}
+
+        def block() -> None:
+            blocker.cancel()
+            assert node is not None and node.realtime is not None
+            stall["late_before"], stall["steps_before"] = node.realtime.late_steps, node.sim.state.steps
+            time.sleep(STALL_S)
+            stall["end"] = time.perf_counter()
+
+        blocker = helper.create_timer(1.0, block)
+        helper.create_timer(0.1, lambda: speed_cmd.publish(Float64(data=5.0)))
+        deadline = time.monotonic() + 4.0
+        sim_node.spin(node, executor, lambda: time.monotonic() > deadline)
+
+        rt = node.realtime
+        assert rt is not None and "end" in stall, "the blocking callback never ran"
+        steps = node.sim.state.steps
+        due_in_stall = STALL_S / node.sim.dt
+        assert rt.late_steps - stall["late_before"] >= 0.8 * due_in_stall  # the stalled steps are counted late
+        lag = rt.lag(steps, time.perf_counter())
+        assert lag < sim_node.LAG_WARN_S, f"{lag:.2f} s behind real time 2.5 s after the stall"  # caught up
+        assert steps * node.sim.dt > 3.0  # the stalled time was made up, not dropped
+        assert node.published == steps // node.decimation + 1  # every sample out, plus the one at t = 0
+        assert node.inputs.received["top_drive/speed_cmd"] > 10 and node.sim.commands().speed == 5.0
+        assert not node.failing and node.inputs.refused == 0
+    finally:
+        if helper is not None:
+            helper.destroy_node()
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.shutdown(context=context)
