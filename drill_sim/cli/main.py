@@ -188,7 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="only the sweep engine: cases per minute on 1 and 2 workers, scheduling overhead per case")
     bench.add_argument("--sweep-cases", type=_positive_int, default=3, metavar="N",
                        help="cases per worker in the scaling runs (default 3)")
-    bench.add_argument("--node", action="store_true", help="also the ROS 2 node: realtime late steps, fast-mode overhead")
+    bench.add_argument("--node", action="store_true",
+                       help="also the ROS 2 node: realtime beside drill-sim echo drill/state and a 100 Hz stiff_pi node "
+                            "(late steps, lag p99, catch-up after a 0.5 s stall), fast-mode overhead")
     bench.add_argument("--realtime-seconds", type=_positive_seconds, default=60.0, metavar="S",
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
     bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",

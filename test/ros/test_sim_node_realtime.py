@@ -70,3 +70,25 @@ def test_a_blocking_callback_is_caught_up_counted_and_commands_still_arrive() ->
             node.close()
             node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.slow
+def test_bench_companions_that_fail_are_named_in_one_line_and_all_stopped(tmp_path) -> None:
+    """``bench --node``'s child processes: a controller that cannot start is an error, and nothing is left running."""
+    from drill_sim.errors import DrillSimError
+    from drill_sim.ros.bench import _Companions
+
+    companions = _Companions(tmp_path, free_domain(), str(tmp_path / "missing.yaml"))
+    try:
+        deadline = time.monotonic() + 60.0
+        with pytest.raises(DrillSimError) as err:
+            while time.monotonic() < deadline:
+                companions.check_alive()
+                time.sleep(0.1)
+        message = str(err.value)
+        assert "stiff_pi exited with code 2" in message and "missing.yaml" in message and "\n" not in message
+    finally:
+        codes = companions.stop()
+    assert codes["stiff_pi"] == 2 and codes["echo"] is not None  # the echo stopped on SIGINT, not killed
+    assert all(proc.poll() is not None for proc in companions.procs.values())
+    companions.stop()  # again: harmless
