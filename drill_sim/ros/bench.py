@@ -202,12 +202,23 @@ def _paced_run(node: SimNode, executor: SingleThreadedExecutor, duration: float)
         time.sleep(STALL_S)
         stall["end"] = time.perf_counter()
 
+    physics = [0.0]  # CPU seconds of this thread inside the batches
+    run_steps = node._run_steps
+
+    def timed_run_steps(count: int) -> bool:
+        started = time.thread_time()
+        try:
+            return run_steps(count)
+        finally:
+            physics[0] += time.thread_time() - started
+
     node._sample_done = sampled  # type: ignore[method-assign]
+    node._run_steps = timed_run_steps  # type: ignore[method-assign]
     timer = node.create_timer(duration / 3, block)
     received = sum(node.inputs.received.values())
-    cpu, start = time.process_time(), time.perf_counter()
+    cpu, loop_cpu, start = time.process_time(), time.thread_time(), time.perf_counter()
     sim_node.spin(node, executor, lambda: time.perf_counter() - start >= duration)
-    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    wall, cpu, loop_cpu = time.perf_counter() - start, time.process_time() - cpu, time.thread_time() - loop_cpu
     rt = node.realtime
     assert rt is not None
     steps = node.step_times.total_steps
@@ -241,6 +252,10 @@ def _paced_run(node: SimNode, executor: SingleThreadedExecutor, duration: float)
         },
         "step_time_ms": {"p50": p50 * 1e3, "p99": p99 * 1e3, "p99.9": p999 * 1e3, "max": pmax * 1e3},
         "cpu_share": cpu / wall,  # of one core, this process (the node and its DDS threads)
+        # the loop's own CPU time outside the physics (waits, callbacks, outputs, publishing), per
+        # published sample: what pacing and publishing cost, little affected by other load
+        "loop_cpu_us_per_sample": 1e6 * (loop_cpu - physics[0]) / max(len(samples), 1),
+        "physics_cpu_us_per_step": 1e6 * physics[0] / max(steps, 1),
         "commands_received": sum(node.inputs.received.values()) - received,
         "commands_refused": node.inputs.refused,
     }
@@ -449,7 +464,9 @@ def report(figures: dict) -> list[str]:
             f"                stall of {1e3 * (stall['injected_s'] or 0):.0f} ms (a blocking callback) at "
             f"{stall['at_s'] or 0:.0f} s: {stall['late_steps']} late steps, {catch_up}",
             f"                step time (batch mean) p50 {b['p50']:.2f} ms, p99 {b['p99']:.2f} ms, p99.9 "
-            f"{b['p99.9']:.2f} ms, max {b['max']:.1f} ms; CPU {100 * rt['cpu_share']:.0f} % of a core; "
+            f"{b['p99.9']:.2f} ms, max {b['max']:.1f} ms",
+            f"                CPU {100 * rt['cpu_share']:.0f} % of a core: physics {rt['physics_cpu_us_per_step']:.0f} µs "
+            f"per step, the loop besides {rt['loop_cpu_us_per_sample']:.0f} µs per sample; "
             f"{rt['commands_received']} commands in, echo printed {rt['echo_states_printed']} states",
         ]
     f, h = figures["fast_recording"], figures["headless"]
