@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drill_sim.stepping import timing
 from drill_sim.stepping.timing import RateMeter, RealtimeClock, RealtimePacer, StepTimes
@@ -188,3 +190,21 @@ def test_a_rig_too_slow_for_real_time_falls_behind_visibly_and_still_serves_call
     assert clock.lag(rig.steps, wall[0]) > 0.9  # about a second behind after two
     assert clock.late_steps == _late_steps(clock, rig) > 0
     assert len(rig.serves) >= 2.0 / (0.05 + DECIMATION * 2 * DT) - 1  # once per budget, never starved
+
+
+@settings(max_examples=60, deadline=None)
+@given(step_cost=st.floats(1e-5, 4 * DT), serve_cost=st.floats(0.0, 0.02), stall_at=st.floats(0.0, 1.0),
+       stall=st.floats(0.0, 2.0), max_wait=st.floats(0.0, 3 * PERIOD), budget=st.floats(1e-4, 0.2))
+def test_pacing_invariants_hold_for_any_costs_and_stalls(step_cost: float, serve_cost: float, stall_at: float,
+                                                         stall: float, max_wait: float, budget: float) -> None:
+    """Hostile: any step cost (up to twice real time), callback cost, stall, wait and budget."""
+    wall = [1000.0]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(timing.time, "perf_counter", lambda: wall[0])
+        rig = FakeRig(wall, step_cost, serve_cost, stall_at=1000.0 + stall_at, stall=stall)
+        clock, _ = _pace(wall, rig, 1.5, max_wait=max_wait, budget=budget)
+    for first, count, start, _ in rig.batches:
+        assert start >= clock.deadline(first + count) - 1e-9  # never ahead of the wall clock
+    assert [step for step, _ in rig.samples] == list(range(DECIMATION, rig.steps + 1, DECIMATION))
+    assert clock.late_steps == _late_steps(clock, rig)
+    assert clock.lag(rig.steps, wall[0]) >= -1e-9  # the last step done was due already
