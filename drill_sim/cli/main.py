@@ -81,6 +81,16 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
+def _add_dask_engine(parser: argparse.ArgumentParser) -> None:
+    """``--workers N`` or ``--scheduler ADDRESS``: where a sweep's or a study's cases run."""
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=_positive_int, metavar="N",
+                        help="local cluster of N worker processes (default: one per core)")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (dask scheduler, dask-jobqueue, "
+                             "Kubernetes; its workers need drill_sim)")
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -133,11 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="many runs on Dask (a local cluster or --scheduler) into one table; resumable")
     sweep.add_argument("spec", metavar="SPEC.yaml", help="sweep spec (config/sweeps/)")
     sweep.add_argument("--out", metavar="DIR", help="results directory (default sweeps/<spec stem>); re-running resumes it")
-    engine = sweep.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=_positive_int, metavar="N",
-                        help="local cluster of N worker processes (default: one per core)")
-    engine.add_argument("--scheduler", metavar="ADDRESS",
-                        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (dask scheduler, dask-jobqueue, Kubernetes)")
+    _add_dask_engine(sweep)
     sweep.add_argument("--csv", action="store_true", help="also write results.csv beside results.parquet")
     sweep.add_argument("--plot", action="store_true", help="draw the spec's figures (maps, box plots) into OUT/figures")
     sweep.add_argument("--dry-run", action="store_true", help="check the spec and count the cases; run nothing")
@@ -148,11 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
                                          "(HTML report, PNG figures, JSON)")
     study.add_argument("name", choices=["paper"], help="paper: the stick-slip paper's Figs 6-8 and 12-15")
     study.add_argument("--out", metavar="DIR", help="study directory (default studies/<name>); re-running resumes it")
-    study_engine = study.add_mutually_exclusive_group()
-    study_engine.add_argument("--workers", type=_positive_int, metavar="N",
-                              help="local cluster of N worker processes (default: one per core)")
-    study_engine.add_argument("--scheduler", metavar="ADDRESS",
-                              help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (workers need drill_sim)")
+    _add_dask_engine(study)
     study.add_argument("--duration", type=_positive_seconds, default=60.0, metavar="S",
                        help="simulated seconds per case, the second half scored (default 60)")
     for rig, stock in (("field", "default.yaml"), ("lab", "lab_scale.yaml")):
