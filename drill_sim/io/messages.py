@@ -19,6 +19,7 @@ topic carries.
 from __future__ import annotations
 
 import itertools
+import math
 import operator
 import struct
 from collections.abc import Callable, Collection, Sequence
@@ -320,6 +321,7 @@ _FLOAT64 = _Layout().add("data", "<f8").dtype()
 _WRENCH = _Layout().header(_WRENCH_FRAME).add("wrench", "<f8", (6,)).dtype()  # force x y z, torque x y z
 _SCALAR_INDEX = {name: i for i, name in enumerate(SCALAR_FIELDS)}
 _TIME_AND_SCALARS = operator.attrgetter("time", *SCALAR_FIELDS)
+_SCALARS = operator.attrgetter(*SCALAR_FIELDS)
 _STATION_COLUMNS = operator.attrgetter(*STATION_FIELDS)
 _INT32 = (-(2**31), 2**31 - 1)
 _F8 = np.dtype("<f8")
@@ -411,7 +413,75 @@ def float64_cdr(value: float) -> bytes:
     return _FLOAT64_STRUCT.pack(_ENCAPSULATION_BYTES, float(value))
 
 
+def _struct_of(dtype: np.dtype, up_to: str | None = None) -> struct.Struct:
+    """The :class:`struct.Struct` that packs a record of ``dtype`` (fields before ``up_to`` only), padding as zeros.
+
+    One sample at a time, ``struct`` packs a layout in about a microsecond where filling a
+    numpy record costs tens: the live node publishes every sample on its own.
+    """
+    fields = sorted(((offset, name, fmt) for name, (fmt, offset, *_) in (dtype.fields or {}).items()),
+                    key=operator.itemgetter(0))
+    codes, at = ["<"], 0
+    for offset, name, fmt in fields:
+        if name == up_to:
+            codes.append(f"{offset - at}x" if offset > at else "")
+            return struct.Struct("".join(codes))
+        codes.append(f"{offset - at}x" if offset > at else "")
+        base = fmt.base
+        count = int(np.prod(fmt.shape)) if fmt.shape else 1
+        codes.append(f"{base.itemsize}s" if base.kind == "V" else f"{count}{base.char}")
+        at = offset + fmt.itemsize
+    codes.append(f"{dtype.itemsize - at}x" if dtype.itemsize > at else "")
+    return struct.Struct("".join(codes))
+
+
+_DRILL_STATE_STRUCT = _struct_of(_DRILL_STATE)
+_WRENCH_STRUCT = _struct_of(_WRENCH)
+_REGIME_INDEX = SCALAR_FIELDS.index("regime")
+
+
+@lru_cache(maxsize=8)
+def _lateral_prefix(stations: int) -> struct.Struct:
+    """``LateralState`` up to its stations (header, count, alignment): the stations follow as float64 bytes."""
+    return _struct_of(_lateral(stations), up_to="stations")
+
+
+def _stamp(time_s: float) -> tuple[int, int]:
+    """(sec, nanosec) of a sample time, refused as :func:`serialize_samples` refuses it."""
+    scaled = float(time_s) * 1e9
+    if not (math.isfinite(scaled) and abs(scaled) < 2.0**63):
+        raise ValueError("a sample time is not a finite number of seconds within int64 nanoseconds")
+    sec, nanosec = divmod(round(scaled), 1_000_000_000)
+    if not _INT32[0] <= sec <= _INT32[1]:
+        raise ValueError(f"a stamp of {sec} s does not fit the int32 seconds of builtin_interfaces/Time")
+    return sec, nanosec
+
+
 def serialize_outputs(out: Outputs) -> list[tuple[str, bytes]]:
-    """The CDR of every output topic of one sample (:func:`serialize_samples` of one), by relative topic name."""
-    _, encoded = serialize_samples([out])
-    return [(name, rows[0].tobytes()) for name, rows in encoded]
+    """The CDR of every output topic of one sample, by relative topic name, in ``OUTPUT_TOPICS`` order.
+
+    Byte for byte :func:`serialize_samples` of ``[out]`` (a test holds them to it), packed with
+    ``struct`` (about 15 µs a sample against about 65 µs for the numpy records of one): the
+    live node encodes each sample as it publishes it.
+    """
+    sec, nanosec = _stamp(out.time)
+    scalars = list(_SCALARS(out))
+    regime = scalars[_REGIME_INDEX]
+    if not (0 <= regime <= 255 and float(regime).is_integer()):
+        raise ValueError("regime must be an integer in [0, 255] (uint8)")
+    scalars[_REGIME_INDEX] = int(regime)
+    columns = [_f8_bytes(column) for column in _STATION_COLUMNS(out.lateral)]
+    size = len(columns[0])
+    if any(len(column) != size for column in columns):
+        raise ValueError("every lateral field of every sample needs one value per station, the same stations throughout")
+    stations = size // 8
+    values = np.frombuffer(b"".join(columns), dtype=_F8).reshape(len(columns), stations).T
+    encoded = [(t.DRILL_STATE_TOPIC.name, _DRILL_STATE_STRUCT.pack(_ENCAPSULATION_BYTES, sec, nanosec, 1, b"\x00",
+                                                                    *scalars))]
+    encoded += [(name, float64_cdr(getattr(out, field_name))) for name, field_name in FLOAT64_FIELDS.items()]
+    encoded.append((t.BIT_WRENCH.name, _WRENCH_STRUCT.pack(_ENCAPSULATION_BYTES, sec, nanosec, len(_WRENCH_FRAME) + 1,
+                                                           _WRENCH_FRAME + b"\x00", 0.0, 0.0, out.wob, 0.0, 0.0,
+                                                           out.tob)))
+    prefix = _lateral_prefix(stations).pack(_ENCAPSULATION_BYTES, sec, nanosec, 1, b"\x00", stations)
+    encoded.append((t.LATERAL_STATE_TOPIC.name, prefix + values.astype(_F8).tobytes()))
+    return encoded

@@ -266,19 +266,22 @@ def bench_fast(sim_seconds: float, config: str, overrides: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         node = _node("fast", str(Path(tmp) / "bench.mcap"), config, overrides)
         executor = SingleThreadedExecutor()
-        executor.add_node(node)
         start = time.perf_counter()
         try:
-            while node.now_s() < sim_seconds - 1e-9:
-                node.advance_period()
-                executor.spin_once(timeout_sec=0)
+            _spin_fast(node, executor, sim_seconds)
             wall = time.perf_counter() - start
         finally:
-            executor.remove_node(node)
+            if node in executor.get_nodes():
+                executor.remove_node(node)
             node.close()
             node.destroy_node()
         size = sum(f.stat().st_size for f in Path(tmp).rglob("*") if f.is_file())
     return {"simulated_s": sim_seconds, "wall_s": wall, "real_time_factor": sim_seconds / wall, "bag_mb": size / 1e6}
+
+
+def _spin_fast(node: SimNode, executor: SingleThreadedExecutor, sim_seconds: float) -> None:
+    """The ``sim_node`` loop of a ``fast`` node until ``sim_seconds`` of node time."""
+    sim_node.spin(node, executor, lambda: node.now_s() >= sim_seconds - 1e-9)
 
 
 def bench_headless(sim_seconds: float, config: str, overrides: list[str]) -> dict:
@@ -316,7 +319,6 @@ def _fast_times(sim_seconds: float, config: str, foxglove_port: int) -> tuple[fl
     """
     node = _node("fast", "none", config, [], foxglove_port)
     executor = SingleThreadedExecutor()
-    executor.add_node(node)
     hook = [0.0]
     if node.live is not None:
         publish = node.live.publish
@@ -328,15 +330,11 @@ def _fast_times(sim_seconds: float, config: str, foxglove_port: int) -> tuple[fl
 
         node.live.publish = timed_publish  # type: ignore[method-assign]
 
-    def run() -> None:
-        while node.now_s() < sim_seconds - 1e-9:
-            node.advance_period()
-            executor.spin_once(timeout_sec=0)
-
     try:
-        return (*_timed(run), hook[0], node.published)
+        return (*_timed(lambda: _spin_fast(node, executor, sim_seconds)), hook[0], node.published)
     finally:
-        executor.remove_node(node)
+        if node in executor.get_nodes():
+            executor.remove_node(node)
         node.close()
         node.destroy_node()
 

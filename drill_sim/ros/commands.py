@@ -117,20 +117,34 @@ class CommandInputs:
 
     def _callback(self, name: str) -> Callable[[Float64, Any], None]:
         def drain(msg: Float64, info: Any) -> None:
-            handle(msg, info)
-            subscription = self.subscriptions[name]
-            for _ in range(DRAIN_LIMIT):  # the rest of the queue, without a wait per message
-                with subscription.handle:
-                    taken = subscription.handle.take_message(Float64, False)
-                if taken is None:
-                    return
-                handle(*taken)
-
-        def handle(msg: Float64, info: Any) -> None:
-            self._sequence(name, info)
-            self.receive(name, msg.data)
+            self._handle(name, msg, info)
+            self._take(name)  # the rest of the queue, without a wait per message
 
         return drain
+
+    def _handle(self, name: str, msg: Float64, info: Any) -> None:
+        self._sequence(name, info)
+        self.receive(name, msg.data)
+
+    def _take(self, name: str) -> int:
+        subscription = self.subscriptions[name]
+        for taken_so_far in range(DRAIN_LIMIT):
+            with subscription.handle:
+                taken = subscription.handle.take_message(Float64, False)
+            if taken is None:
+                return taken_so_far
+            self._handle(name, *taken)
+        return DRAIN_LIMIT
+
+    def take_queued(self) -> int:
+        """Every command already queued, on every topic, without the executor; returns how many.
+
+        The node's loop calls this between batches: a take from an empty queue costs a few
+        microseconds, an executor wait (which would run the same callbacks) about a millisecond.
+        Taken in topic order, each topic's messages in their order of arrival, as the executor
+        would run them.
+        """
+        return sum(self._take(name) for name in self.subscriptions)
 
     def receive(self, name: str, value: float) -> None:
         """One command on the input topic ``name`` (relative), from ROS or from a Foxglove client."""

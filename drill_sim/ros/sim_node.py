@@ -18,7 +18,8 @@ Modes (parameter ``mode``):
   up. Late steps (finished more than one publish period after their own wall deadline) are
   counted and the lag is reported and warned about, never hidden.
 * ``fast``: steps as fast as it can, one publish period at a time, publishing ``/clock`` and
-  every topic, and lets the executor run queued callbacks (commands, services) in between.
+  every topic, taking the queued commands in between and giving the executor a turn
+  (services, parameters, timers) every :data:`SERVICE_PERIOD_S` of wall time (:class:`Callbacks`).
 * ``lockstep``: advances one control period only when asked: on ``~/step`` (``periods``
   control periods), or when a command (valid or refused) arrives after the latest published
   state, so a controller answering each state with one command gets identical results on
@@ -62,20 +63,17 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ConditionReachedException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray
-from drill_sim_msgs.msg import DrillState, LateralState
 from drill_sim_msgs.srv import Step
-from geometry_msgs.msg import WrenchStamped
-from std_msgs.msg import Float64, String
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError, SolverError
 from drill_sim.io import topics as t
-from drill_sim.io.messages import seconds_to_ns
+from drill_sim.io.messages import seconds_to_ns, serialize_outputs
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
 from drill_sim.ros import diagnostics as diag
@@ -98,7 +96,8 @@ MAX_WAIT_PERIODS = 0.25  # realtime: longest a due step waits for its batch, in 
 STOP_POLL_S = 0.05  # realtime and lockstep: longest wait before the stop flag is looked at again
 LOG_THROTTLE_S = 5.0
 MAX_STEP_S = 60.0  # simulated seconds one ~/step may ask for
-DRAIN_BUDGET_S = 0.02  # fast mode: wall seconds of callbacks between two publish periods
+DRAIN_BUDGET_S = 0.02  # fast and realtime: longest one executor turn runs callbacks [s of wall time]
+SERVICE_PERIOD_S = 0.02  # fast and realtime: wall seconds between two executor turns (services, parameters, timers)
 
 
 class SimNode(Node):
@@ -185,16 +184,10 @@ class SimNode(Node):
 
     def _create_publishers(self) -> None:
         # QoS from drill_sim.io.topics: the same profile the recorder writes as offered QoS
-        self._scalar_pubs = {
-            topic.name: (self._publisher(WrenchStamped if topic is t.BIT_WRENCH else Float64, topic.name,
-                                         conv.qos(topic)), conv.SCALAR_BUILDERS[topic.name])
-            for topic in (t.BIT_RPM, t.BIT_WOB, t.BIT_TOB, t.TOP_DRIVE_SPEED, t.TOP_DRIVE_TORQUE, t.HOOK_LOAD,
-                          t.BIT_WRENCH)
-        }
-        assert not any(t.topic(name).latched for name in self._scalar_pubs)  # _publish may skip them
-        assert not t.LATERAL_STATE_TOPIC.latched
-        self._state_pub = self._publisher(DrillState, t.DRILL_STATE_TOPIC.name, conv.qos(t.DRILL_STATE_TOPIC))
-        self._lateral_pub = self._publisher(LateralState, t.LATERAL_STATE_TOPIC.name, conv.qos(t.LATERAL_STATE_TOPIC))
+        self._output_pubs = {topic.name: self._publisher(conv.MESSAGE_CLASSES[topic.msgtype], topic.name, conv.qos(topic))
+                             for topic in t.OUTPUT_TOPICS}
+        self._state_pub = self._output_pubs[t.DRILL_STATE_TOPIC.name]
+        assert [topic.name for topic in t.OUTPUT_TOPICS if topic.latched] == [t.DRILL_STATE_TOPIC.name]  # _publish may skip the others
         out = conv.qos(t.DIAGNOSTICS)
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS.name, out)
         self._config_pub = self._publisher(String, t.CONFIG.name, conv.qos(t.CONFIG))
@@ -215,27 +208,25 @@ class SimNode(Node):
     def _publish(self, out: Outputs, record: bool = True) -> None:
         """One sample on every output topic (and into the bag).
 
-        A message for a volatile topic nobody subscribes to is neither built nor published
-        unless it is recorded: it would reach no one (a later subscriber of a volatile topic
-        gets only later samples anyway), and building them all cost ~0.2 ms a sample. The
-        latched ``drill/state`` always goes out, for a controller that joins later.
+        The messages go out as CDR bytes from :func:`~drill_sim.io.messages.serialize_outputs`,
+        the recorder's own encoder (numpy, about 65 µs for the whole sample), published raw and
+        written to the bag as they are: no rclpy message objects are built (about 110 µs a
+        sample, plus a conversion in every ``publish``). A message for a volatile topic nobody
+        subscribes to is not published unless it is recorded: it would reach no one (a later
+        subscriber of a volatile topic gets only later samples anyway). The latched
+        ``drill/state`` always goes out, for a controller that joins later.
         """
         if self._clock_pub is not None:
             self._clock_pub.publish(conv.clock(out.time))
         recording = record and self.recorder is not None
-        messages: dict[str, Any] = {}
-        for name, (publisher, build) in self._scalar_pubs.items():
-            if recording or publisher.get_subscription_count():
-                messages[name] = message = build(out)
-                publisher.publish(message)
-        if recording or self._lateral_pub.get_subscription_count():
-            messages[t.LATERAL_STATE_TOPIC.name] = lateral = conv.lateral_state(out)
-            self._lateral_pub.publish(lateral)
-        messages[t.DRILL_STATE_TOPIC.name] = state = conv.drill_state(out)
-        self._state_pub.publish(state)
-        if recording and self.recorder is not None:  # what was published, serialised once in C
-            self.recorder.write_serialized(seconds_to_ns(out.time),
-                                           [(name, serialize_message(msg)) for name, msg in messages.items()])
+        sent = []
+        for name, data in serialize_outputs(out):  # the bag's own CDR encoder: one encoding for the wire and the bag
+            publisher = self._output_pubs[name]
+            if recording or publisher is self._state_pub or publisher.get_subscription_count():
+                publisher.publish(data)
+                sent.append((name, data))
+        if recording and self.recorder is not None:
+            self.recorder.write_serialized(seconds_to_ns(out.time), sent)
         if self.live is not None:  # nobody connected: one test, nothing serialised
             self.live.publish(out)
         self.published += 1
@@ -475,11 +466,57 @@ def run_ready_callbacks(executor: SingleThreadedExecutor, budget_s: float = DRAI
     return ran
 
 
-class _RealtimeRig:
-    """The node as :class:`~drill_sim.stepping.timing.RealtimePacer` drives it, with its executor."""
+class Callbacks:
+    """What the fast and realtime loops serve between batches: commands at once, the rest in turns.
 
-    def __init__(self, node: SimNode, executor: SingleThreadedExecutor) -> None:
-        self.node, self.executor = node, executor
+    Commands are taken straight from their subscriptions (:meth:`CommandInputs.take_queued`, a
+    few microseconds per topic) before every batch, so each batch starts from every command
+    that has arrived, as when the executor ran them. Everything else (services, parameters, the
+    diagnostics timer, QoS events) waits for an executor turn, at most every
+    :data:`SERVICE_PERIOD_S` of wall time: one wait of rclpy's executor rebuilds its wait set in
+    Python, about 1 ms of CPU here, and one per publish period was a third of the fast node's
+    time and most of the realtime loop's. A service call or parameter change is therefore
+    answered within about 20 ms of wall time plus one batch.
+    """
+
+    def __init__(self, node: SimNode, executor: SingleThreadedExecutor,
+                 now: Callable[[], float] = time.monotonic) -> None:
+        self.node, self.executor, self.now = node, executor, now
+        self._next_turn = -math.inf
+
+    def turn_due(self) -> bool:
+        return self.now() >= self._next_turn
+
+    def _turn_taken(self) -> None:
+        self._next_turn = self.now() + SERVICE_PERIOD_S
+
+    def serve(self) -> None:
+        """The queued commands, then an executor turn if one is due (never blocks)."""
+        self.node.inputs.take_queued()
+        if self.turn_due():
+            self._turn_taken()
+            run_ready_callbacks(self.executor)
+
+    def wait(self, seconds: float) -> None:
+        """Up to ``seconds`` (at most :data:`STOP_POLL_S`): the queued commands, then sleep or an executor turn.
+
+        A due turn waits in the executor, so a service call arriving meanwhile is answered at
+        once; otherwise the thread sleeps, costing nothing.
+        """
+        self.node.inputs.take_queued()
+        seconds = min(seconds, STOP_POLL_S)
+        if self.turn_due():
+            self._turn_taken()
+            self.executor.spin_once(timeout_sec=seconds)
+        elif seconds > 0:
+            time.sleep(seconds)
+
+
+class _RealtimeRig:
+    """The node as :class:`~drill_sim.stepping.timing.RealtimePacer` drives it, with its callbacks."""
+
+    def __init__(self, node: SimNode, callbacks: Callbacks) -> None:
+        self.node, self.callbacks = node, callbacks
 
     @property
     def steps(self) -> int:
@@ -497,10 +534,10 @@ class _RealtimeRig:
         return ok
 
     def wait(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=min(seconds, STOP_POLL_S))
+        self.callbacks.wait(seconds)
 
     def serve(self) -> None:
-        run_ready_callbacks(self.executor)
+        self.callbacks.serve()
 
 
 def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]) -> None:
@@ -512,14 +549,15 @@ def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[
     node.should_stop = should_stop
     executor.add_node(node)
     context = executor.context
+    callbacks = Callbacks(node, executor)
     if node.mode is st.Mode.FAST:
         while not should_stop() and context.ok():
             node.advance_period()
-            run_ready_callbacks(executor)  # commands, services, the diagnostics timer
+            callbacks.serve()
     elif node.mode is st.Mode.REALTIME:
         node.realtime = RealtimeClock(node.sim.dt, node.publish_period, node.sim.state.steps)
         pacer = RealtimePacer(node.realtime, node.decimation, MAX_WAIT_PERIODS * node.publish_period, BATCH_BUDGET_S)
-        rig = _RealtimeRig(node, executor)
+        rig = _RealtimeRig(node, callbacks)
         while not should_stop() and context.ok():
             if node.failing:  # retry one step per wake-up
                 node._retry_failed_step()

@@ -176,6 +176,37 @@ def test_sigterm_closes_the_bag_with_every_message(start_node, controller_for) -
     assert (node.bag / "metadata.yaml").is_file()
 
 
+def test_every_output_topic_reaches_an_rclpy_subscriber_as_its_own_type(start_node, controller_for) -> None:
+    """The node publishes the bag encoder's CDR raw: a subscriber of each stock or drill_sim type reads it."""
+    from geometry_msgs.msg import WrenchStamped
+
+    node = start_node(LOCKSTEP)
+    ctl = controller_for(node)
+    ctl.subscribe(STATE, drill_msgs.DrillState, latched=True)
+    subscribed = {"bit/wrench": WrenchStamped, "lateral/state": drill_msgs.LateralState, "bit/rpm": Float64,
+                  "bit/wob": Float64, "bit/tob": Float64, "top_drive/speed": Float64, "top_drive/torque": Float64,
+                  "hook_load": Float64}
+    for name, msgtype in subscribed.items():
+        ctl.subscribe(name, msgtype)
+    ctl.wait_connected()
+    ctl.spin_until(lambda: len(ctl.received[STATE]) >= 1, 10, "the initial state (t = 0)")
+    _answer(ctl, "top_drive/speed_cmd", 6.0)
+    _step(ctl, 20)
+    ctl.spin_until(lambda: all(len(ctl.received[n]) >= 21 for n in subscribed), 10, "21 samples on every topic")
+    state = ctl.received[STATE][-1]
+    wrench, lateral = ctl.received["bit/wrench"][-1], ctl.received["lateral/state"][-1]
+    assert (wrench.header.stamp.sec, wrench.header.stamp.nanosec) == (state.header.stamp.sec, state.header.stamp.nanosec)
+    assert wrench.header.frame_id == "bit" and state.header.frame_id == ""
+    assert (wrench.wrench.force.z, wrench.wrench.torque.z) == (state.wob, state.tob)
+    assert (wrench.wrench.force.x, wrench.wrench.torque.y) == (0.0, 0.0)
+    assert ctl.received["bit/rpm"][-1].data == state.bit_rpm and ctl.received["hook_load"][-1].data == state.hook_load
+    assert ctl.received["top_drive/speed"][-1].data == state.top_drive_speed
+    assert len(lateral.stations) >= 1 and lateral.header.stamp == state.header.stamp
+    assert all(math.isfinite(s.radial) and s.radial == pytest.approx(math.hypot(s.y, s.z)) for s in lateral.stations)
+    assert [s.axial_position for s in lateral.stations] == sorted(s.axial_position for s in lateral.stations)
+    assert node.signal(signal.SIGTERM) == 0
+
+
 def test_kill_9_leaves_a_bag_that_recover_repairs(start_node, controller_for) -> None:
     node, ctl = _connect(start_node, controller_for)
     _answer(ctl, "top_drive/speed_cmd", 6.0)
@@ -259,4 +290,7 @@ def test_fast_mode_publishes_clock_and_takes_commands(start_node, controller_for
                    "bit/rpm to follow the speed command")
     stamps = [c.clock.sec + 1e-9 * c.clock.nanosec for c in ctl.received["/clock"]]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    # services get executor turns between the periods of a node stepping flat out
+    reply = ctl.call(Trigger, "/sim_node/reset", Trigger.Request(), timeout=5.0)
+    assert reply.success, reply.message
     assert node.signal(signal.SIGTERM) == 0

@@ -92,3 +92,53 @@ def test_bench_companions_that_fail_are_named_in_one_line_and_all_stopped(tmp_pa
     assert codes["stiff_pi"] == 2 and codes["echo"] is not None  # the echo stopped on SIGINT, not killed
     assert all(proc.poll() is not None for proc in companions.procs.values())
     companions.stop()  # again: harmless
+
+
+class _FakeInputs:
+    def __init__(self) -> None:
+        self.takes = 0
+
+    def take_queued(self) -> int:
+        self.takes += 1
+        return 0
+
+
+class _FakeExecutor:
+    """Counts executor turns; ``wait_for_ready_callbacks`` finds nothing ready, as rclpy's would."""
+
+    def __init__(self) -> None:
+        self.turns: list[float] = []
+        self.spins: list[float] = []
+
+    def wait_for_ready_callbacks(self, timeout_sec: float) -> None:
+        from rclpy.executors import TimeoutException
+
+        self.turns.append(timeout_sec)
+        raise TimeoutException()
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.spins.append(timeout_sec)
+
+
+def test_callbacks_take_commands_every_time_and_give_the_executor_one_turn_per_service_period() -> None:
+    """Hostile timing: 1000 serves within one service period cost one executor turn, and every one takes commands."""
+    clock = [100.0]
+    node, executor = type("FakeNode", (), {"inputs": _FakeInputs()})(), _FakeExecutor()
+    callbacks = sim_node.Callbacks(node, executor, now=lambda: clock[0])  # type: ignore[arg-type]
+    for _ in range(1000):
+        callbacks.serve()
+        clock[0] += 0.5 * sim_node.SERVICE_PERIOD_S / 1000
+    assert node.inputs.takes == 1000 and len(executor.turns) == 1
+    clock[0] += sim_node.SERVICE_PERIOD_S
+    callbacks.serve()
+    assert len(executor.turns) == 2  # the next period: a turn again
+
+    # waiting: a due turn waits in the executor (a service call would wake it), capped at the stop poll
+    clock[0] += sim_node.SERVICE_PERIOD_S
+    callbacks.wait(10.0)
+    assert executor.spins == [sim_node.STOP_POLL_S] and node.inputs.takes == 1002
+    started = time.perf_counter()
+    callbacks.wait(0.003)  # no turn due: a plain sleep of what was asked
+    assert executor.spins == [sim_node.STOP_POLL_S] and time.perf_counter() - started >= 0.003
+    callbacks.wait(-1.0)  # past due: returns at once, commands taken all the same
+    assert node.inputs.takes == 1004

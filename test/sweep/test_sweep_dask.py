@@ -141,7 +141,7 @@ def test_scheduler_and_two_worker_processes_give_the_same_table(local_result, da
 def test_a_killed_worker_loses_no_finished_row_and_the_rerun_completes_the_rest(dask_cluster, tmp_path: Path) -> None:
     address, log = dask_cluster
     rpms = [20.0, 35.0, 50.0, 65.0, 80.0, 95.0, 110.0, 125.0]
-    path = grid_spec(tmp_path / "long.yaml", rpms, 6.0, diverging=False)
+    path = grid_spec(tmp_path / "long.yaml", rpms, 12.0, diverging=False)  # long enough that Ctrl-C lands mid-sweep on a quiet machine
     cases = tmp_path / "out" / "cases"
 
     def finished() -> dict[str, str]:
