@@ -172,7 +172,7 @@ def fitted_exponent(figures: list[MeshFigure]) -> float:
 
 
 def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_realtime_s: float | None = None,
-        node_fast_s: float = 20.0, live_s: float | None = None) -> dict[str, Any]:
+        node_fast_s: float = 20.0, live_s: float | None = None, realtime_priority: int = 0) -> dict[str, Any]:
     base = config_module.load(config_path)
     startup_seconds(False, config_path)  # make sure the cache is warm before timing it
     figures: dict[str, Any] = {
@@ -192,7 +192,7 @@ def run(config_path: str | None, seconds: float, counts: tuple[int, ...], node_r
     if node_realtime_s is not None:
         from drill_sim.ros import bench as node_bench
 
-        figures["node"] = node_bench.run(node_realtime_s, node_fast_s, config_path)
+        figures["node"] = node_bench.run(node_realtime_s, node_fast_s, config_path, realtime_priority)
     if live_s is not None:
         from drill_sim.ros import bench as node_bench
 

@@ -91,6 +91,16 @@ def _add_dask_engine(parser: argparse.ArgumentParser) -> None:
                              "Kubernetes; its workers need drill_sim)")
 
 
+def _realtime_priority(text: str) -> int:
+    from drill_sim.stepping.timing import REALTIME_PRIORITY_RANGE
+
+    value = _non_negative_int(text)
+    low, high = REALTIME_PRIORITY_RANGE
+    if value and not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 0 (off) or a SCHED_FIFO priority {low}..{high}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -213,6 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "(late steps, lag p99, catch-up after a 0.5 s stall), fast-mode overhead")
     bench.add_argument("--realtime-seconds", type=_positive_seconds, default=60.0, metavar="S",
                        help="wall seconds of the realtime node run (default 60; the target is stated for 600)")
+    bench.add_argument("--realtime-priority", type=_realtime_priority, default=0, metavar="P",
+                       help="SCHED_FIFO priority 1..99 of the realtime node's loop (its realtime_priority parameter; "
+                            "default 0: the default scheduler)")
     bench.add_argument("--fast-seconds", type=_positive_seconds, default=20.0, metavar="S",
                        help="simulated seconds of the fast-mode and headless comparison (default 20)")
     bench.add_argument("--live", action="store_true",
@@ -755,7 +768,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 0
     figures = bench.run(args.config, args.seconds, tuple(args.elements),
                         args.realtime_seconds if args.node else None, args.fast_seconds,
-                        args.live_seconds if args.live else None)
+                        args.live_seconds if args.live else None, args.realtime_priority)
     print(bench.report(figures))
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))

@@ -50,9 +50,11 @@ from drill_sim.shutdown import sigterm_as_interrupt
 from drill_sim.stepping.simulator import Simulator
 
 
-def _node(mode: str, record: str, config: str, overrides: list[str], foxglove_port: int = 0) -> SimNode:
+def _node(mode: str, record: str, config: str, overrides: list[str], foxglove_port: int = 0,
+          realtime_priority: int = 0) -> SimNode:
     params: list[Parameter[Any]] = [Parameter("mode", value=mode), Parameter("record", value=record),
-                                    Parameter("config", value=config), Parameter("foxglove_port", value=foxglove_port)]
+                                    Parameter("config", value=config), Parameter("foxglove_port", value=foxglove_port),
+                                    Parameter("realtime_priority", value=realtime_priority)]
     if overrides:
         params.append(Parameter("set", value=overrides))
     return SimNode(parameter_overrides=params)
@@ -144,7 +146,8 @@ def _percentiles_ms(values: list[float], qs: tuple[float, ...] = (50, 99, 100)) 
     return {names[q]: 1e3 * float(v) for q, v in zip(qs, np.percentile(values, qs), strict=True)}
 
 
-def bench_realtime(duration: float, config: str, overrides: list[str], domain: int) -> dict[str, Any]:
+def bench_realtime(duration: float, config: str, overrides: list[str], domain: int,
+                   realtime_priority: int = 0) -> dict[str, Any]:
     """``realtime`` node for ``duration`` wall seconds beside ``drill-sim echo drill/state`` and ``stiff_pi``.
 
     The node runs in this process through :func:`~drill_sim.ros.sim_node.spin`, the loop of
@@ -163,7 +166,7 @@ def bench_realtime(duration: float, config: str, overrides: list[str], domain: i
         node: SimNode | None = None
         executor = SingleThreadedExecutor()
         try:
-            node = _node("realtime", "none", config, overrides)
+            node = _node("realtime", "none", config, overrides, realtime_priority=realtime_priority)
             executor.add_node(node)
             _wait_for_companions(node, executor, companions)
             executor.remove_node(node)  # spin() adds it again
@@ -178,6 +181,7 @@ def bench_realtime(duration: float, config: str, overrides: list[str], domain: i
                 node.close()
                 node.destroy_node()
     figures["companion_exit_codes"] = codes
+    figures["realtime_priority"] = realtime_priority
     figures["load_average_1min"] = {"start": load_start[0], "end": os.getloadavg()[0]}
     return figures
 
@@ -187,7 +191,11 @@ def _paced_run(node: SimNode, executor: SingleThreadedExecutor, duration: float)
     stall: dict[str, float] = {}
     sample_done = node._sample_done
 
+    scheduler: list[int] = []  # the loop's scheduling policy, seen at its first sample
+
     def sampled(period: float) -> None:
+        if not scheduler and hasattr(os, "sched_getscheduler"):
+            scheduler.append(os.sched_getscheduler(0))
         sample_done(period)
         if node.realtime is not None:
             now = time.perf_counter()
@@ -258,6 +266,7 @@ def _paced_run(node: SimNode, executor: SingleThreadedExecutor, duration: float)
         "physics_cpu_us_per_step": 1e6 * physics[0] / max(steps, 1),
         "commands_received": sum(node.inputs.received.values()) - received,
         "commands_refused": node.inputs.refused,
+        "sched_fifo": bool(scheduler) and scheduler[0] == getattr(os, "SCHED_FIFO", None),
     }
 
 
@@ -420,7 +429,7 @@ def report_live(figures: dict[str, Any]) -> list[str]:
     return lines
 
 
-def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dict[str, Any]:
+def run(realtime_seconds: float, fast_seconds: float, config: str | None, realtime_priority: int = 0) -> dict[str, Any]:
     """All three, in one ROS context on a private domain; ``realtime_seconds`` 0 skips the realtime run.
 
     SIGTERM ends it like Ctrl-C: the child processes of the realtime run are stopped either way.
@@ -432,7 +441,8 @@ def run(realtime_seconds: float, fast_seconds: float, config: str | None) -> dic
         rclpy.init(domain_id=domain)
         try:
             figures: dict[str, Any] = {
-                "realtime": bench_realtime(realtime_seconds, config, [], domain) if realtime_seconds > 0 else None}
+                "realtime": (bench_realtime(realtime_seconds, config, [], domain, realtime_priority)
+                             if realtime_seconds > 0 else None)}
             figures["fast_recording"] = bench_fast(fast_seconds, config, [])
             figures["headless"] = bench_headless(fast_seconds, config, [])
         finally:
@@ -452,7 +462,10 @@ def report(figures: dict) -> list[str]:
         load = rt["load_average_1min"]
         lines += [
             f"realtime node   {rt['wall_s']:.0f} s wall beside drill-sim echo drill/state and a 100 Hz stiff_pi node "
-            f"(load average {load['start']:.2f} -> {load['end']:.2f}): RTF {rt['real_time_factor']:.3f}",
+            f"(load average {load['start']:.2f} -> {load['end']:.2f}), "
+            + (f"SCHED_FIFO priority {rt['realtime_priority']}" if rt.get("sched_fifo")
+               else "default scheduler" + (" (SCHED_FIFO refused)" if rt.get("realtime_priority") else ""))
+            + f": RTF {rt['real_time_factor']:.3f}",
             f"                late steps {rt['late_steps']} of {rt['steps']} ({rt['late_per_10000']:.1f} per 10 000) "
             f"outside the injected stall; {rt['late_steps_total']} ({rt['late_per_10000_total']:.1f} per 10 000) "
             "with it",

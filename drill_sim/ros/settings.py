@@ -28,6 +28,7 @@ from rclpy.node import Node
 from drill_sim import config as cfg
 from drill_sim.errors import ConfigError, InstallError
 from drill_sim.io.resources import config_dir
+from drill_sim.stepping.timing import REALTIME_PRIORITY_RANGE
 from drill_sim.stepping.watchdog import WatchdogAction
 
 
@@ -50,6 +51,7 @@ class NodeSettings:
     watchdog_ramp_rate: float  # rad/s²
     foxglove_port: int = 0  # live Foxglove WebSocket server; 0 = off
     foxglove_host: str = "127.0.0.1"  # address it binds to (DEFAULT_FOXGLOVE_HOST)
+    realtime_priority: int = 0  # realtime mode: SCHED_FIFO priority of the loop thread, 1..99; 0 = off
 
 
 RATE_RANGE = (0.01, 10_000.0)  # Hz: publish_rate (0 = output.rate)
@@ -82,6 +84,13 @@ def _port(key: str, value: Any) -> int:
         raise ConfigError(f"{key}: {value!r} is not a whole number (0: off, or a port 1..65535)")
     if not 0 <= value <= 65535:
         raise ConfigError(f"{key}: {value!r} is not 0 (off) or a port 1..65535")
+    return value
+
+
+def _priority(key: str, value: Any) -> int:
+    low, high = REALTIME_PRIORITY_RANGE
+    if isinstance(value, bool) or not isinstance(value, int) or not (value == 0 or low <= value <= high):
+        raise ConfigError(f"{key}: {value!r} is not 0 (off) or a SCHED_FIFO priority {low}..{high}")
     return value
 
 
@@ -122,6 +131,8 @@ def declare(node: Node) -> NodeSettings:
             "live Foxglove WebSocket server port; 0: off")),
         "foxglove_host": node.declare_parameter("foxglove_host", DEFAULT_FOXGLOVE_HOST, _read_only(
             "address the Foxglove server binds to; 127.0.0.1: this machine only")),
+        "realtime_priority": node.declare_parameter("realtime_priority", 0, _read_only(
+            "realtime mode: SCHED_FIFO priority 1..99 of the pacing loop; 0: off")),
     }
     value = {k: p.value for k, p in get.items()}
     for key in ("config", "mode", "record", "watchdog.action"):
@@ -159,6 +170,7 @@ def declare(node: Node) -> NodeSettings:
         watchdog_ramp_rate=value["watchdog.ramp_rate"],
         foxglove_port=foxglove_port,
         foxglove_host=foxglove_host,
+        realtime_priority=_priority("realtime_priority", value["realtime_priority"]),
     )
 
 

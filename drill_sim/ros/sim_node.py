@@ -50,12 +50,15 @@ stops within a second.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
+import os
 import signal
 import sys
 import time
 from dataclasses import replace
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import rclpy
@@ -84,7 +87,7 @@ from drill_sim.ros.runtime_params import RuntimeParameters, declare_start_values
 from drill_sim.outputs import Outputs
 from drill_sim.shutdown import stop_on_signals
 from drill_sim.stepping.simulator import Simulator
-from drill_sim.stepping.timing import RateMeter, RealtimeClock, RealtimePacer, StepTimes
+from drill_sim.stepping.timing import RateMeter, RealtimeClock, RealtimePacer, StepTimes, use_realtime_priority
 from drill_sim.stepping.warmup import warm_up
 from drill_sim.stepping.watchdog import Watchdog
 
@@ -97,7 +100,7 @@ STOP_POLL_S = 0.05  # realtime and lockstep: longest wait before the stop flag i
 LOG_THROTTLE_S = 5.0
 MAX_STEP_S = 60.0  # simulated seconds one ~/step may ask for
 DRAIN_BUDGET_S = 0.02  # fast and realtime: longest one executor turn runs callbacks [s of wall time]
-SERVICE_PERIOD_S = 0.02  # fast and realtime: wall seconds between two executor turns (services, parameters, timers)
+SERVICE_PERIOD_S = 0.05  # fast and realtime: wall seconds between two executor turns (services, parameters, timers)
 
 
 class SimNode(Node):
@@ -467,22 +470,26 @@ def run_ready_callbacks(executor: SingleThreadedExecutor, budget_s: float = DRAI
 
 
 class Callbacks:
-    """What the fast and realtime loops serve between batches: commands at once, the rest in turns.
+    """What the fast and realtime loops serve between batches: commands before each batch, the rest in turns.
 
     Commands are taken straight from their subscriptions (:meth:`CommandInputs.take_queued`, a
-    few microseconds per topic) before every batch, so each batch starts from every command
-    that has arrived, as when the executor ran them. Everything else (services, parameters, the
-    diagnostics timer, QoS events) waits for an executor turn, at most every
-    :data:`SERVICE_PERIOD_S` of wall time: one wait of rclpy's executor rebuilds its wait set in
-    Python, about 1 ms of CPU here, and one per publish period was a third of the fast node's
-    time and most of the realtime loop's. A service call or parameter change is therefore
-    answered within about 20 ms of wall time plus one batch.
+    few microseconds per topic) right before every batch (:meth:`commands`), so each batch
+    starts from every command that has arrived, as when the executor ran them. Everything else
+    (services, parameters, the diagnostics timer, QoS events) waits for an executor turn, at
+    most every :data:`SERVICE_PERIOD_S` of wall time: one wait of rclpy's executor rebuilds its
+    wait set in Python, about 1 ms of CPU here, and one per publish period was a third of the
+    fast node's time and most of the realtime loop's. A service call or parameter change is
+    therefore answered within about 50 ms of wall time plus one batch.
     """
 
     def __init__(self, node: SimNode, executor: SingleThreadedExecutor,
                  now: Callable[[], float] = time.monotonic) -> None:
         self.node, self.executor, self.now = node, executor, now
         self._next_turn = -math.inf
+
+    def commands(self) -> None:
+        """Every command queued now (call right before a batch)."""
+        self.node.inputs.take_queued()
 
     def turn_due(self) -> bool:
         return self.now() >= self._next_turn
@@ -491,23 +498,22 @@ class Callbacks:
         self._next_turn = self.now() + SERVICE_PERIOD_S
 
     def serve(self) -> None:
-        """The queued commands, then an executor turn if one is due (never blocks)."""
-        self.node.inputs.take_queued()
+        """An executor turn if one is due (never blocks)."""
         if self.turn_due():
             self._turn_taken()
             run_ready_callbacks(self.executor)
 
     def wait(self, seconds: float) -> None:
-        """Up to ``seconds`` (at most :data:`STOP_POLL_S`): the queued commands, then sleep or an executor turn.
+        """Up to ``seconds`` (at most :data:`STOP_POLL_S`): an executor turn if one is due, else a sleep.
 
         A due turn waits in the executor, so a service call arriving meanwhile is answered at
-        once; otherwise the thread sleeps, costing nothing.
+        once; otherwise the thread sleeps, costing nothing. Commands arriving meanwhile are
+        taken by the next batch's :meth:`commands`.
         """
-        self.node.inputs.take_queued()
         seconds = min(seconds, STOP_POLL_S)
         if self.turn_due():
             self._turn_taken()
-            self.executor.spin_once(timeout_sec=seconds)
+            self.executor.spin_once(timeout_sec=max(seconds, 0.0))
         elif seconds > 0:
             time.sleep(seconds)
 
@@ -524,6 +530,7 @@ class _RealtimeRig:
 
     def run(self, count: int) -> bool:
         node = self.node
+        self.callbacks.commands()
         first = node.sim.state.steps
         ok = node._run_steps(count)
         if node._stopped:
@@ -540,6 +547,28 @@ class _RealtimeRig:
         self.callbacks.serve()
 
 
+@contextlib.contextmanager
+def realtime_priority(priority: int, logger: Any) -> Iterator[None]:
+    """The calling thread under SCHED_FIFO at ``priority`` (0: unchanged) while inside; its policy restored after.
+
+    Refused (no permission): one warning, and the loop paces under the default scheduler.
+    """
+    if not priority:
+        yield
+        return
+    before = (os.sched_getscheduler(0), os.sched_getparam(0))
+    refused = use_realtime_priority(priority)
+    if refused:
+        logger.warning(f"realtime_priority: {refused}; pacing under the default scheduler")
+        yield
+        return
+    logger.info(f"pacing loop under SCHED_FIFO priority {priority}")
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, *before)
+
+
 def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]) -> None:
     """Run the node until ``should_stop()`` (a stop signal) or an external shutdown.
 
@@ -550,24 +579,32 @@ def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[
     executor.add_node(node)
     context = executor.context
     callbacks = Callbacks(node, executor)
+    gc.freeze()  # what start-up built is never collected: a full collection then scans only what the loop makes
     if node.mode is st.Mode.FAST:
         while not should_stop() and context.ok():
+            callbacks.commands()
             node.advance_period()
             callbacks.serve()
     elif node.mode is st.Mode.REALTIME:
-        node.realtime = RealtimeClock(node.sim.dt, node.publish_period, node.sim.state.steps)
-        pacer = RealtimePacer(node.realtime, node.decimation, MAX_WAIT_PERIODS * node.publish_period, BATCH_BUDGET_S)
-        rig = _RealtimeRig(node, callbacks)
-        while not should_stop() and context.ok():
-            if node.failing:  # retry one step per wake-up
-                node._retry_failed_step()
-                if node.failing:
-                    rig.wait(node.publish_period)
-            else:
-                pacer.cycle(rig)
+        with realtime_priority(node.settings.realtime_priority, node.get_logger()):
+            _pace(node, callbacks, lambda: should_stop() or not context.ok())
     else:
         while not should_stop() and context.ok():
             executor.spin_once(timeout_sec=STOP_POLL_S)
+
+
+def _pace(node: SimNode, callbacks: Callbacks, done: Callable[[], bool]) -> None:
+    """Realtime mode's loop (see :func:`spin`): the clock starts here, at the first batch."""
+    node.realtime = RealtimeClock(node.sim.dt, node.publish_period, node.sim.state.steps)
+    pacer = RealtimePacer(node.realtime, node.decimation, MAX_WAIT_PERIODS * node.publish_period, BATCH_BUDGET_S)
+    rig = _RealtimeRig(node, callbacks)
+    while not done():
+        if node.failing:  # retry one step per wake-up
+            node._retry_failed_step()
+            if node.failing:
+                rig.wait(node.publish_period)
+        else:
+            pacer.cycle(rig)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,6 +10,7 @@ reaches subscribers noticeably late.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import deque
 from collections.abc import Callable
@@ -170,3 +171,35 @@ class RateMeter:
     def overall(self, sim_time: float) -> float:
         wall = time.perf_counter() - self._wall0
         return (sim_time - self._sim0) / wall if wall > 0 else float("nan")
+
+
+#: SCHED_FIFO priorities :func:`use_realtime_priority` takes (Linux's range; 0 means off)
+REALTIME_PRIORITY_RANGE = (1, 99)
+
+
+def use_realtime_priority(priority: int) -> str | None:
+    """Run the calling thread under SCHED_FIFO at ``priority``; returns why not, or None when done.
+
+    On a machine that also runs the controller, ``ros2 topic echo`` and Foxglove, a paced loop
+    under the default scheduler waits behind them whenever a core is busy, and its steps come
+    late. SCHED_FIFO (what ros2_control and the ROS 2 real-time guides use) runs the loop the
+    moment its sleep ends, ahead of every ordinary process. Only this thread is changed: the
+    middleware's threads, started earlier, keep the default policy. A FIFO thread that never
+    slept could starve the others on its core; the paced loop sleeps whenever it is on time,
+    and the kernel keeps 5 % of each second for ordinary threads (``sched_rt_runtime_us``).
+    It needs the permission (root, CAP_SYS_NICE, or an ``rtprio`` limit as in
+    ``/etc/security/limits.conf``); without it the reason is returned and nothing changes.
+    """
+    low, high = REALTIME_PRIORITY_RANGE
+    if not low <= priority <= high:
+        raise ValueError(f"realtime priority {priority} is outside [{low}, {high}]")
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO is not available on this platform"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        return (f"no permission for SCHED_FIFO priority {priority} (allow it with an rtprio limit, e.g. "
+                f"'@realtime - rtprio {high}' in /etc/security/limits.conf, or CAP_SYS_NICE)")
+    except OSError as err:
+        return f"SCHED_FIFO priority {priority} refused: {err.strerror or err}"
+    return None

@@ -74,6 +74,9 @@ def _wait_diagnostics(ctl: Controller, done, timeout: float, what: str) -> dict[
     ({"record": "/proc/x/run.mcap"}, None, "cannot record to /proc/x/run/run.mcap"),
     ({"foxglove_port": "70000"}, None, "foxglove_port: 70000 is not 0 (off) or a port 1..65535"),
     ({"foxglove_port": "true"}, None, "foxglove_port: True is not a whole number"),
+    ({"realtime_priority": "100"}, None, "realtime_priority: 100 is not 0 (off) or a SCHED_FIFO priority 1..99"),
+    ({"realtime_priority": "-1"}, None, "realtime_priority: -1 is not 0 (off)"),
+    ({"realtime_priority": "50.0"}, None, "realtime_priority: 50.0 is not 0 (off)"),
     ({}, ["solver.time_step=1e-9"], "solver.time_step: 1e-09 s is below"),
 ])
 def test_bad_start_parameters_are_one_line_and_exit_2(tmp_path, domain, params, overrides, needle) -> None:

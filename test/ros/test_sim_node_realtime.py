@@ -120,25 +120,46 @@ class _FakeExecutor:
         self.spins.append(timeout_sec)
 
 
-def test_callbacks_take_commands_every_time_and_give_the_executor_one_turn_per_service_period() -> None:
-    """Hostile timing: 1000 serves within one service period cost one executor turn, and every one takes commands."""
+def test_callbacks_give_the_executor_one_turn_per_service_period_and_take_commands_before_batches() -> None:
+    """Hostile timing: 1000 serves within one service period cost one executor turn; commands are taken on demand."""
     clock = [100.0]
     node, executor = type("FakeNode", (), {"inputs": _FakeInputs()})(), _FakeExecutor()
     callbacks = sim_node.Callbacks(node, executor, now=lambda: clock[0])  # type: ignore[arg-type]
     for _ in range(1000):
         callbacks.serve()
         clock[0] += 0.5 * sim_node.SERVICE_PERIOD_S / 1000
-    assert node.inputs.takes == 1000 and len(executor.turns) == 1
+    assert len(executor.turns) == 1 and node.inputs.takes == 0
     clock[0] += sim_node.SERVICE_PERIOD_S
     callbacks.serve()
     assert len(executor.turns) == 2  # the next period: a turn again
+    callbacks.commands()
+    assert node.inputs.takes == 1
 
     # waiting: a due turn waits in the executor (a service call would wake it), capped at the stop poll
     clock[0] += sim_node.SERVICE_PERIOD_S
     callbacks.wait(10.0)
-    assert executor.spins == [sim_node.STOP_POLL_S] and node.inputs.takes == 1002
+    assert executor.spins == [sim_node.STOP_POLL_S]
     started = time.perf_counter()
     callbacks.wait(0.003)  # no turn due: a plain sleep of what was asked
     assert executor.spins == [sim_node.STOP_POLL_S] and time.perf_counter() - started >= 0.003
-    callbacks.wait(-1.0)  # past due: returns at once, commands taken all the same
-    assert node.inputs.takes == 1004
+    callbacks.wait(-1.0)  # past due: returns at once
+    clock[0] += sim_node.SERVICE_PERIOD_S
+    callbacks.wait(-1.0)  # past due with a turn due: a turn that does not block
+    assert executor.spins == [sim_node.STOP_POLL_S, 0.0]
+
+
+def test_the_node_loop_under_sched_fifo_is_restored_afterwards() -> None:
+    """Where the machine allows SCHED_FIFO (root in CI), the loop gets it and gives it back."""
+    import logging
+    import os
+
+    if not hasattr(os, "sched_setscheduler"):
+        pytest.skip("no SCHED_FIFO on this platform")
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+    logger = logging.getLogger("test")
+    with sim_node.realtime_priority(10, logger):
+        inside = os.sched_getscheduler(0)
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+    assert inside in (os.SCHED_FIFO, before[0])  # FIFO where permitted, else unchanged (and a warning)
+    with sim_node.realtime_priority(0, logger):
+        assert os.sched_getscheduler(0) == before[0]

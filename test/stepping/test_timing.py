@@ -208,3 +208,27 @@ def test_pacing_invariants_hold_for_any_costs_and_stalls(step_cost: float, serve
     assert [step for step, _ in rig.samples] == list(range(DECIMATION, rig.steps + 1, DECIMATION))
     assert clock.late_steps == _late_steps(clock, rig)
     assert clock.lag(rig.steps, wall[0]) >= -1e-9  # the last step done was due already
+
+
+def test_realtime_priority_is_bounded_and_a_refusal_is_a_reason_not_an_exception(monkeypatch) -> None:
+    """Hostile: out-of-range priorities raise; a kernel that refuses SCHED_FIFO gives one line and changes nothing."""
+    import os
+
+    from drill_sim.stepping.timing import use_realtime_priority
+
+    for bad in (0, 100, -5):
+        with pytest.raises(ValueError, match="outside"):
+            use_realtime_priority(bad)
+    if not hasattr(os, "sched_setscheduler"):
+        assert "not available" in use_realtime_priority(50)
+        return
+
+    def refuse(*args):  # noqa: ANN002 - what the kernel says to an unprivileged process
+        raise PermissionError(1, "Operation not permitted")
+
+    before = os.sched_getscheduler(0)
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    reason = use_realtime_priority(50)
+    assert reason is not None and "rtprio" in reason and "\n" not in reason
+    assert os.sched_getscheduler(0) == before
+
