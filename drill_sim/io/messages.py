@@ -408,6 +408,14 @@ def serialize_samples(samples: Sequence[Outputs]) -> tuple[np.ndarray, list[tupl
 _FLOAT64_STRUCT = struct.Struct("<4sd")  # _FLOAT64 as a struct, for one message at a time
 
 
+_CLOCK_STRUCT = struct.Struct("<4siI")  # rosgraph_msgs/Clock: builtin_interfaces/Time (int32 sec, uint32 nanosec)
+
+
+def clock_cdr(time_s: float) -> bytes:
+    """The CDR of ``rosgraph_msgs/Clock`` at ``time_s`` (stamped as every output sample is)."""
+    return _CLOCK_STRUCT.pack(_ENCAPSULATION_BYTES, *_stamp(time_s))
+
+
 def float64_cdr(value: float) -> bytes:
     """The CDR of ``std_msgs/Float64`` (``serialize(float64_msg(value), FLOAT64)``, 100x faster: commands of a ramp)."""
     return _FLOAT64_STRUCT.pack(_ENCAPSULATION_BYTES, float(value))

@@ -18,7 +18,6 @@ from builtin_interfaces.msg import Time
 from drill_sim_msgs.msg import DrillState, LateralState
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
 
 from drill_sim.io import topics as t
@@ -44,10 +43,6 @@ def header(time_s: float, frame_id: str = "") -> Header:
 
 def string(text: str) -> String:
     return String(data=text)
-
-
-def clock(time_s: float) -> Clock:
-    return Clock(clock=stamp(time_s))
 
 
 def drill_state(out: Outputs) -> DrillState:

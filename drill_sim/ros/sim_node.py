@@ -10,13 +10,16 @@ publish period later on the same clock, so stamps, ``/clock`` and the bag never 
 Modes (parameter ``mode``):
 
 * ``realtime``: the spin loop paces the physics to the wall clock
-  (:class:`~drill_sim.stepping.timing.RealtimePacer`): it serves callbacks until the next
-  batch of steps is due (a batch ends at the next publish boundary or after a quarter of a
-  publish period of steps), runs it, publishes the sample the moment its step is done, and
-  never runs ahead of real time. Behind the wall clock (a stall, a blocking callback) it runs
-  batches back to back, letting callbacks in every :data:`BATCH_BUDGET_S`, until it has caught
-  up. Late steps (finished more than one publish period after their own wall deadline) are
-  counted and the lag is reported and warned about, never hidden.
+  (:class:`~drill_sim.stepping.timing.RealtimePacer`): it sleeps (or gives the executor its
+  turn, :class:`Callbacks`) until the next batch of steps is due (a batch ends at the next
+  publish boundary or after a quarter of a publish period of steps), takes the queued
+  commands, runs the batch, publishes the sample the moment its step is done, and never runs
+  ahead of real time. Behind the wall clock (a stall, a blocking callback) it runs batches
+  back to back, letting callbacks in every :data:`BATCH_BUDGET_S`, until it has caught up.
+  Late steps (finished more than one publish period after their own wall deadline) are
+  counted and the lag is reported and warned about, never hidden. Parameter
+  ``realtime_priority`` (1..99) runs the loop's thread under SCHED_FIFO
+  (:func:`realtime_priority`).
 * ``fast``: steps as fast as it can, one publish period at a time, publishing ``/clock`` and
   every topic, taking the queued commands in between and giving the executor a turn
   (services, parameters, timers) every :data:`SERVICE_PERIOD_S` of wall time (:class:`Callbacks`).
@@ -76,7 +79,7 @@ from std_srvs.srv import Trigger
 from drill_sim import config as cfg
 from drill_sim.errors import DrillSimError, SolverError
 from drill_sim.io import topics as t
-from drill_sim.io.messages import seconds_to_ns, serialize_outputs
+from drill_sim.io.messages import clock_cdr, seconds_to_ns, serialize_outputs
 from drill_sim.io.recorder import BagRecorder
 from drill_sim.ros import conversions as conv
 from drill_sim.ros import diagnostics as diag
@@ -100,6 +103,7 @@ STOP_POLL_S = 0.05  # realtime and lockstep: longest wait before the stop flag i
 LOG_THROTTLE_S = 5.0
 MAX_STEP_S = 60.0  # simulated seconds one ~/step may ask for
 DRAIN_BUDGET_S = 0.02  # fast and realtime: longest one executor turn runs callbacks [s of wall time]
+LISTENERS_PERIOD_S = 0.05  # wall seconds between two looks at which output topics have subscribers
 SERVICE_PERIOD_S = 0.05  # fast and realtime: wall seconds between two executor turns (services, parameters, timers)
 
 
@@ -190,6 +194,8 @@ class SimNode(Node):
         self._output_pubs = {topic.name: self._publisher(conv.MESSAGE_CLASSES[topic.msgtype], topic.name, conv.qos(topic))
                              for topic in t.OUTPUT_TOPICS}
         self._state_pub = self._output_pubs[t.DRILL_STATE_TOPIC.name]
+        self._listened: frozenset[str] = frozenset()
+        self._listeners_due = -math.inf
         assert [topic.name for topic in t.OUTPUT_TOPICS if topic.latched] == [t.DRILL_STATE_TOPIC.name]  # _publish may skip the others
         out = conv.qos(t.DIAGNOSTICS)
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS.name, out)
@@ -211,29 +217,37 @@ class SimNode(Node):
     def _publish(self, out: Outputs, record: bool = True) -> None:
         """One sample on every output topic (and into the bag).
 
-        The messages go out as CDR bytes from :func:`~drill_sim.io.messages.serialize_outputs`,
-        the recorder's own encoder (numpy, about 65 µs for the whole sample), published raw and
-        written to the bag as they are: no rclpy message objects are built (about 110 µs a
-        sample, plus a conversion in every ``publish``). A message for a volatile topic nobody
-        subscribes to is not published unless it is recorded: it would reach no one (a later
-        subscriber of a volatile topic gets only later samples anyway). The latched
+        The messages are CDR bytes from :func:`~drill_sim.io.messages.serialize_outputs`, the
+        recorder's own encoder (``struct``, about 15 µs for the whole sample), published raw
+        and written to the bag as they are: no rclpy message objects are built (about 110 µs a
+        sample, plus a conversion in every ``publish``). A volatile topic nobody subscribes to
+        is not published at all (recorded all the same): it would reach no one, and a later
+        subscriber of a volatile topic gets only later samples anyway. Who subscribes is looked
+        up every :data:`LISTENERS_PERIOD_S` of wall time, not per sample. The latched
         ``drill/state`` always goes out, for a controller that joins later.
         """
         if self._clock_pub is not None:
-            self._clock_pub.publish(conv.clock(out.time))
-        recording = record and self.recorder is not None
-        sent = []
-        for name, data in serialize_outputs(out):  # the bag's own CDR encoder: one encoding for the wire and the bag
-            publisher = self._output_pubs[name]
-            if recording or publisher is self._state_pub or publisher.get_subscription_count():
-                publisher.publish(data)
-                sent.append((name, data))
-        if recording and self.recorder is not None:
-            self.recorder.write_serialized(seconds_to_ns(out.time), sent)
+            self._clock_pub.publish(clock_cdr(out.time))
+        encoded = serialize_outputs(out)  # the bag's own CDR encoder: one encoding for the wire and the bag
+        listened = self._listened_topics()
+        for name, data in encoded:
+            if name in listened:
+                self._output_pubs[name].publish(data)
+        if record and self.recorder is not None:
+            self.recorder.write_serialized(seconds_to_ns(out.time), encoded)
         if self.live is not None:  # nobody connected: one test, nothing serialised
             self.live.publish(out)
         self.published += 1
         self._awaiting_command = True
+
+    def _listened_topics(self) -> frozenset[str]:
+        """The output topics to publish: ``drill/state`` and every one with a subscriber (refreshed in turns)."""
+        now = time.monotonic()
+        if now >= self._listeners_due:
+            self._listeners_due = now + LISTENERS_PERIOD_S
+            self._listened = frozenset(name for name, publisher in self._output_pubs.items()
+                                       if publisher is self._state_pub or publisher.get_subscription_count())
+        return self._listened
 
     def _warn_throttled(self, key: str, text: str) -> None:
         now = time.monotonic()

@@ -133,3 +133,23 @@ def test_a_batch_is_its_samples_one_by_one(batch: list[Outputs]) -> None:
 @given(st.floats(allow_nan=True, allow_infinity=True) | st.integers(-(2**53), 2**53))
 def test_float64_cdr_is_byte_identical_to_rosbags(value: float) -> None:
     assert float64_cdr(value) == serialize(float64_msg(value), topics.FLOAT64)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-2.0e9, 2.0e9))
+def test_clock_cdr_is_byte_identical_to_rosbags(time_s: float) -> None:
+    from drill_sim.io.messages import clock_cdr, typestore
+
+    store = typestore()
+    Clock, Time = store.types["rosgraph_msgs/msg/Clock"], store.types["builtin_interfaces/msg/Time"]
+    sec, nanosec = divmod(seconds_to_ns(time_s), 1_000_000_000)
+    expected = serialize(Clock(clock=Time(sec=sec, nanosec=nanosec)), "rosgraph_msgs/msg/Clock")
+    assert clock_cdr(time_s) == expected
+
+
+def test_clock_cdr_refuses_a_time_beyond_the_stamp() -> None:
+    from drill_sim.io.messages import clock_cdr
+
+    for bad in (math.nan, math.inf, 3.0e9):
+        with pytest.raises(ValueError):
+            clock_cdr(bad)
