@@ -1,12 +1,16 @@
 # The paper's laboratory rig, by similarity with the field rig (config/default.yaml).
 #
-# This is the paper's APPARATUS, not the field string scaled down: the lab string is 10 m of
-# 14/8 mm polymer pipe in a 10 m horizontal plexiglass tube, where the field string scaled by
-# 1:10 would be 300 m long. What the similarity sets is every other parameter, so that a lab
-# run and a field run share the dimensionless numbers of the cross-section, the bit-rock law
-# and the contact:
+# The paper scales every length by c_l = 1:10, "such as the inside and outside diameter and
+# length of the drillstring" (§4.1), so the lab string is the field string's 3000 m at 1:10:
+# 300 m of 14/8 mm polymer pipe, meshed as the field string is (10 m elements at 1:10). The
+# paper does not give its apparatus's length; an earlier version of this config used a 10 m
+# tube, which made the string 30 times stiffer in torsion than similarity allows (0.287 against
+# 0.0096 N·m/rad): it wound through the end piece's friction in 21 ms and never stuck for the
+# paper's 0.2 s and more. The similarity sets every other parameter too, so that a lab run and
+# a field run share the dimensionless numbers of the cross-section, the bit-rock law and the
+# contact:
 #
-#   lengths      c_l = 1/10                      (ℓ, d_f, s_0, a, D_h ...)
+#   lengths      c_l = 1/10                      (string length, element length, ℓ, d_f, s_0, a, D_h ...)
 #   stresses     c_E = E_lab/E_field = 2.3 GPa / 210 GPa ≈ 0.011   (ε, σ, k_im, wall stiffness per metre)
 #   forces       c_F = c_E c_l² = 1/9130         (hook load, WOB)
 #   densities    c_ρ = 1100 / 7850 = 0.140
@@ -36,12 +40,12 @@ well:
 
 sections:
   - name: lab_pipe
-    length: 10.0                  # [m], the length of the tube (the apparatus, not 3000 m · c_l)
+    length: 300.0                 # [m] = 3000 m · c_l (default.yaml's horizontal string)
     outer_diameter: 0.014         # [m] (field 0.127 · c_l = 0.0127; the lab's stock pipe is 14 mm)
     inner_diameter: 0.008         # [m] (field 0.076 · c_l = 0.0076)
 
 mesh:
-  max_element_length: 0.1         # l_max [m]: 100 elements
+  max_element_length: 1.0         # l_max [m] = 10 m · c_l: 300 elements, as the field rig
 
 mud:                              # water
   density: 1000.0                 # ρ_f [kg/m³]

@@ -1,22 +1,22 @@
 # The paper's field rig, calibrated: default.yaml with the values below fitted to the paper's figures
 # by `drill-sim study paper --calibrate` (drill_sim/study/calibrate.py states the procedure).
-# Command: drill-sim study paper --calibrate field --budget 4 --write-configs config
-# Date: 2026-12-16 22:41 UTC
-# Evaluations: 4 of a budget of 4, each the rig's study sweeps at 40 s per case (scored from 20 s)
+# Command: drill-sim study paper --calibrate field --budget 12 --calibrate-duration 60 --write-configs config
+# Date: 2026-12-21 13:15 UTC
+# Evaluations: 12 of a budget of 12, each the rig's study sweeps at 60 s per case (scored from 30 s)
 #
 # Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --field-fit in the command):
 #   contact.stribeck_speed = 0.1   (start 0.1, bounds [0.02, 0.5], log)
-#   bit.rgd.wear_flat_length = 0.009   (start 0.006, bounds [0.002, 0.012])
+#   bit.rgd.wear_flat_length = 0.006   (start 0.006, bounds [0.002, 0.012])
 # Physical (not fitted): every other value, as the stock config has it.
 #
-# Objective 0.4307 (mean over the targets of the mean squared residual; 1 = at the tolerance); 2 of 4 targets pass at 40 s per case.
+# Objective 0.3437 (mean over the targets of the mean squared residual; 1 = at the tolerance); 3 of 4 targets pass at 60 s per case.
 # Residuals per check (0 = the paper's value, |r| <= 1 within its tolerance; a trend or bound: 0 passes):
-#   fig7_peak_ratio (target): FAIL; residuals 1.09, -0.0442, -0.986, -0.194, 0.165, 0.235; ours 5.582, 3.973, 3.153, 2.524, 2.49, 2.485
-#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [5.582, 3.973, 3.153, 2.524, 2.49, 2.485]
-#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [99.9, 141.8, 169, 187.8, 222.4, 266.2]
-#   fig8_peak_flat (target): pass; residuals -0.499, -0.143, -0.462, 0.0067, 0.358, 0.74; ours 121.7, 131.4, 122.8, 135.4, 144.9, 155.3
-#   fig8_stick_rises (target): FAIL; residuals 1.18, 1.25, 0, 0, 1.68; ours [6.497, 5.937, 5.138, 6.949, 7.975, 5.817]
-#   fig8_frequency_rises: FAIL; residuals 1.11, 0, 0, 1.4, 0; ours [4.625, 4.9, 4.711, 4.684, 5.68, 5.253]
+#   fig7_peak_ratio (target): pass; residuals 0.726, 0.155, -0.543, 0.148, 0.219, 0.122; ours 5.323, 4.093, 3.399, 2.658, 2.51, 2.444
+#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [5.323, 4.093, 3.399, 2.658, 2.51, 2.444]
+#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [95.28, 146.1, 182.2, 197.7, 224.1, 261.8]
+#   fig8_peak_flat (target): pass; residuals -0.394, -0.172, -0.0058, -0.371, 0.739, 0.204; ours 127.8, 134, 138.6, 128.5, 159.3, 144.4
+#   fig8_stick_rises (target): FAIL; residuals 0, 0, 1.41, 0, 1.83; ours [9.556, 9.625, 12.36, 10.12, 14.27, 9.724]
+#   fig8_frequency_rises: FAIL; residuals 1.39, 1.13, 0, 1.22, 0; ours [4.257, 5.241, 5.575, 4.908, 5.456, 4.936]
 
 material:
   youngs_modulus: 210000000000.0
@@ -80,7 +80,7 @@ bit:
     intrinsic_specific_energy: 80000000.0
     cutting_orientation: 0.7
     contact_strength: 60000000.0
-    wear_flat_length: 0.009
+    wear_flat_length: 0.006
     friction: 0.6
     geometry_number: 1.0
     contact_ramp_depth: 0.0002

@@ -28,8 +28,11 @@ Procedure, for each rig:
    bounds, as the field's Stribeck speed of 0 is), initial simplex steps of
    :data:`SIMPLEX_STEP`, ``xatol`` :data:`X_TOLERANCE`: derivative-free, so the noise of a
    finite record does not mislead a gradient, and it spends its first ``n + 1`` evaluations
-   exploring each parameter. A hard ``budget`` of distinct evaluations ends it; the best
-   evaluation seen is the result.
+   exploring each parameter. A hard ``budget`` of distinct evaluations ends it; the result is
+   the evaluation that passes the most targets, the lowest objective among those
+   (:func:`best_of`): the objective is a smooth surrogate that Nelder-Mead can follow, but a
+   target is what the study judges, and the surrogate may rate a near miss on two targets
+   below a clear miss on one.
 
 Each evaluation's cases are kept in ``OUT/calibration/<rig>/<values>/`` (a study directory of
 that rig alone: its sweeps' specs, tables and bags) and its result appended to
@@ -246,6 +249,11 @@ def _mean_of(result: CheckResult) -> float | None:
     return None if None in values or not values else float(np.mean(values))
 
 
+def best_of(evaluations: list[Evaluation] | tuple[Evaluation, ...]) -> Evaluation | None:
+    """The evaluation passing the most targets; among those, the lowest objective (None when there is none)."""
+    return min(evaluations, key=lambda e: (-e.targets_passed[0], e.objective)) if evaluations else None
+
+
 def objective(results: Sequence[CheckResult]) -> float:
     """The mean over ``results`` of each check's mean squared residual (:func:`residuals`)."""
     costs = [float(np.mean(np.square(r))) for r in (residuals(c) for c in results) if r]
@@ -386,7 +394,7 @@ def calibrate_rig(rig: str, parameters: Sequence[Parameter], start: dict[str, fl
                           "maxfev": 20 * budget, "maxiter": 20 * budget})
     except _BudgetSpent:
         pass
-    best = min(evaluations, key=lambda e: e.objective) if evaluations else None
+    best = best_of(evaluations)
     return RigResult(rig, tuple(parameters), dict(start), evaluations, best, duration)
 
 

@@ -237,3 +237,14 @@ def test_one_real_evaluation_runs_the_rigs_sweeps_and_writes_a_config_that_loads
     assert re.search(r"; [0-4] of 4 targets pass at 0.3 s per case", text), text
     loaded = config_mod.load(fitted)  # what drill-sim run --config does with it
     assert loaded.sections[0].length == 200 and loaded.contact.stribeck_speed == 0.1
+
+
+def test_the_result_is_the_evaluation_passing_most_targets_then_the_lowest_objective() -> None:
+    from types import SimpleNamespace
+
+    near_misses = SimpleNamespace(targets_passed=(2, 4), objective=0.23)  # the surrogate's favourite
+    clear = SimpleNamespace(targets_passed=(3, 4), objective=0.34)
+    worse = SimpleNamespace(targets_passed=(3, 4), objective=0.50)
+    assert calibrate.best_of([near_misses, worse, clear]) is clear
+    assert calibrate.best_of([near_misses]) is near_misses
+    assert calibrate.best_of([]) is None
