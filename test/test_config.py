@@ -19,6 +19,9 @@ def test_stock_configs_load() -> None:
     assert default.sections[0].outer_diameter == 0.127 and default.sections[0].inner_diameter == 0.076
     lab = config.load(ROOT / "config/lab_scale.yaml")
     assert lab.material.youngs_modulus == 2.3e9 and lab.sections[0].outer_diameter == 0.014
+    # the paper scales every length by c_l = 1/10, the string's and the mesh's included (§4.1)
+    assert lab.string_length == pytest.approx(default.string_length / 10)
+    assert lab.mesh.max_element_length == pytest.approx(default.mesh.max_element_length / 10)
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,9 @@
    period after its own wall deadline), lag percentiles, the catch-up time after one injected
    stall, step-time percentiles (:func:`bench_realtime`);
 2. ``fast`` node recording to a temporary bag, for ``--fast-duration`` simulated seconds;
-3. the Simulator alone (``advance`` per publish period plus ``outputs()``, no ROS, no bag).
+3. the Simulator alone (``advance`` per publish period plus ``outputs()``, no ROS, no bag);
+   2 and 3 run :data:`FAST_REPEATS` times in turn and the fastest of each is kept, as the
+   recording figure of ``drill-sim bench`` is.
 
 The node runs in this process (same loop as ``sim_node``, same figures as its
 ``diagnostics``), in a private ROS domain. Figures only: the machine's load decides them.
@@ -61,6 +63,7 @@ def _node(mode: str, record: str, config: str, overrides: list[str], foxglove_po
 
 
 STALL_S = 0.5  # the one stall injected into the realtime run [s of wall time]
+FAST_REPEATS = 3  # fast-node and headless runs, in turn; the fastest of each is the figure
 COMPANION_START_S = 60.0  # longest wait for the echo and the controller to connect (start-up on a loaded machine)
 
 
@@ -443,8 +446,14 @@ def run(realtime_seconds: float, fast_seconds: float, config: str | None, realti
             figures: dict[str, Any] = {
                 "realtime": (bench_realtime(realtime_seconds, config, [], domain, realtime_priority)
                              if realtime_seconds > 0 else None)}
-            figures["fast_recording"] = bench_fast(fast_seconds, config, [])
-            figures["headless"] = bench_headless(fast_seconds, config, [])
+            fast, headless = [], []
+            for _ in range(FAST_REPEATS):  # in turn, the fastest of each kept: other load only slows a run
+                fast.append(bench_fast(fast_seconds, config, []))
+                headless.append(bench_headless(fast_seconds, config, []))
+            figures["fast_recording"] = max(fast, key=lambda f: f["real_time_factor"])
+            figures["headless"] = max(headless, key=lambda f: f["real_time_factor"])
+            figures["fast_runs_rtf"] = [f["real_time_factor"] for f in fast]
+            figures["headless_runs_rtf"] = [f["real_time_factor"] for f in headless]
         finally:
             rclpy.try_shutdown()
     figures["fast_over_headless"] = (figures["fast_recording"]["real_time_factor"]
@@ -485,6 +494,8 @@ def report(figures: dict) -> list[str]:
         f"fast node       recording: RTF {f['real_time_factor']:.2f} ({f['bag_mb']:.1f} MB bag for "
         f"{f['simulated_s']:g} s)",
         f"headless        same rig, per publish period: RTF {h['real_time_factor']:.2f}",
-        f"fast/headless   {100 * figures['fast_over_headless']:.0f} %",
+        f"fast/headless   {100 * figures['fast_over_headless']:.0f} % (fastest of {len(figures.get('fast_runs_rtf', [1]))} "
+        f"runs each, in turn; fast RTF {', '.join(f'{r:.2f}' for r in figures.get('fast_runs_rtf', []))}, headless "
+        f"{', '.join(f'{r:.2f}' for r in figures.get('headless_runs_rtf', []))})",
     ]
     return lines
