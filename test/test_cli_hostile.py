@@ -47,6 +47,9 @@ def _one_line(code: int, err: str, *needles: str) -> None:
     (["run", "--no-record", "--duration", "nan"], ("must be a positive number of seconds",)),
     (["warmup", "--set", "solver.time_step=1e-9"], ("solver.time_step", "wall time")),
     (["warmup", "--config", "/proc/none.yaml"], ("/proc/none.yaml: config file not found",)),
+    (["bench", "--node", "--realtime-priority", "100"], ("'100' is not 0 (off) or a SCHED_FIFO priority 1..99",)),
+    (["bench", "--node", "--realtime-priority", "-1"], ("'-1' must be 0 or more",)),
+    (["bench", "--node", "--realtime-priority", "high"], ("'high' is not an integer",)),
 ])
 def test_absurd_arguments_are_one_line(capsys: pytest.CaptureFixture[str], args: list[str],
                                        needles: tuple[str, ...]) -> None:

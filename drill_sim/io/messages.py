@@ -431,10 +431,9 @@ def _struct_of(dtype: np.dtype, up_to: str | None = None) -> struct.Struct:
                     key=operator.itemgetter(0))
     codes, at = ["<"], 0
     for offset, name, fmt in fields:
+        codes.append(f"{offset - at}x" if offset > at else "")  # CDR's alignment padding
         if name == up_to:
-            codes.append(f"{offset - at}x" if offset > at else "")
             return struct.Struct("".join(codes))
-        codes.append(f"{offset - at}x" if offset > at else "")
         base = fmt.base
         count = int(np.prod(fmt.shape)) if fmt.shape else 1
         codes.append(f"{base.itemsize}s" if base.kind == "V" else f"{count}{base.char}")
@@ -491,5 +490,5 @@ def serialize_outputs(out: Outputs) -> list[tuple[str, bytes]]:
                                                            _WRENCH_FRAME + b"\x00", 0.0, 0.0, out.wob, 0.0, 0.0,
                                                            out.tob)))
     prefix = _lateral_prefix(stations).pack(_ENCAPSULATION_BYTES, sec, nanosec, 1, b"\x00", stations)
-    encoded.append((t.LATERAL_STATE_TOPIC.name, prefix + values.astype(_F8).tobytes()))
+    encoded.append((t.LATERAL_STATE_TOPIC.name, prefix + values.tobytes()))  # station by station (C order of the view)
     return encoded

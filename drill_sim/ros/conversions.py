@@ -3,8 +3,9 @@
 The output samples go out as CDR bytes from :func:`drill_sim.io.messages.serialize_outputs`,
 the recorder's encoder, published raw (:meth:`SimNode._publish`), so the wire and the bag carry
 the same bytes by construction. What remains here is what needs *rosidl-generated* objects:
-the ``/clock`` message, the config string, and the ``DrillState`` of a ``~/step`` reply (built
-from :func:`~drill_sim.io.messages.drill_state_fields`, the same mapping the encoder follows).
+the publishers' message classes, the config string, and the ``DrillState`` of a ``~/step`` reply
+(built from :func:`~drill_sim.io.messages.drill_state_fields`, the same mapping the encoder
+follows); ``/clock`` goes out as bytes too (:func:`~drill_sim.io.messages.clock_cdr`).
 Conventions: ``bit/wrench`` is frame ``bit`` with ``force.z = wob`` and ``torque.z = tob``,
 header stamps are simulated time.
 

@@ -570,8 +570,8 @@ def realtime_priority(priority: int, logger: Any) -> Iterator[None]:
     if not priority:
         yield
         return
-    before = (os.sched_getscheduler(0), os.sched_getparam(0))
-    refused = use_realtime_priority(priority)
+    before = (os.sched_getscheduler(0), os.sched_getparam(0)) if hasattr(os, "sched_getscheduler") else None
+    refused = use_realtime_priority(priority)  # says so where the platform has no SCHED_FIFO
     if refused:
         logger.warning(f"realtime_priority: {refused}; pacing under the default scheduler")
         yield
@@ -580,7 +580,8 @@ def realtime_priority(priority: int, logger: Any) -> Iterator[None]:
     try:
         yield
     finally:
-        os.sched_setscheduler(0, *before)
+        if before is not None:
+            os.sched_setscheduler(0, *before)
 
 
 def spin(node: SimNode, executor: SingleThreadedExecutor, should_stop: Callable[[], bool]) -> None:

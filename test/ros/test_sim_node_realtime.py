@@ -156,10 +156,21 @@ def test_the_node_loop_under_sched_fifo_is_restored_afterwards() -> None:
     if not hasattr(os, "sched_setscheduler"):
         pytest.skip("no SCHED_FIFO on this platform")
     before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
-    logger = logging.getLogger("test")
-    with sim_node.realtime_priority(10, logger):
-        inside = os.sched_getscheduler(0)
+    logger = logging.getLogger("test_realtime_priority")
+    logger.setLevel(logging.INFO)
+    warnings: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: warnings.append(record.getMessage())  # type: ignore[method-assign]
+    logger.addHandler(handler)
+    try:
+        with sim_node.realtime_priority(10, logger):
+            inside = os.sched_getscheduler(0)
+    finally:
+        logger.removeHandler(handler)
     assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
-    assert inside in (os.SCHED_FIFO, before[0])  # FIFO where permitted, else unchanged (and a warning)
+    if inside == os.SCHED_FIFO:
+        assert warnings == ["pacing loop under SCHED_FIFO priority 10"]
+    else:  # not permitted here: unchanged, and one warning that says how to permit it
+        assert inside == before[0] and len(warnings) == 1 and "rtprio" in warnings[0], warnings
     with sim_node.realtime_priority(0, logger):
         assert os.sched_getscheduler(0) == before[0]
