@@ -594,35 +594,30 @@ def _add_rank_one(matrix, position, dofs, shape, coefficient):
                 matrix[pr - pc, pc] += coefficient * shape[r] * shape[c]
 
 
-@kernel
-def contact_point_tangent(q, c1, alpha, string, state, position, matrix):
-    """Add the tangent of the contact points inside elements to the band ``matrix``.
+#: Columns of a contact point's tangent coefficients (:func:`contact_point_coefficients`).
+P_PLANE_V, P_PLANE_W, P_STICK_U, P_STICK_TX, N_POINT_TANGENT = 0, 1, 2, 3, 4
 
-    The point's normal and hoop stiffness (as :func:`tangent_diagonal` has at a node, along y
-    and z) times N Nᵀ over the element's (v, θz) and (w, θy) DOFs, and the stick springs,
-    while stuck, times the linear shape functions over (u_a, u_b) and (θx_a, θx_b), scaled by
-    (1+α). The blocks stay inside one element and one DOF kind, so they fit both the node-major
-    band (half-bandwidth 11) and the decoupled one (3); ``position`` maps a node-major DOF to
-    its column (the identity for node-major storage).
+
+@kernel
+def contact_point_coefficients(q, c1, alpha, string, state, out):
+    """The tangent of each contact point inside an element, as four stiffnesses per point.
+
+    The point's normal and hoop stiffness (as :func:`tangent_diagonal` has at a node) along y
+    (``P_PLANE_V``, over the element's (v, θz) DOFs through the Hermite shapes) and z
+    (``P_PLANE_W``, over (w, θy)), and the stick springs while stuck, axial (``P_STICK_U``) and
+    torsional (``P_STICK_TX``, over the linear shapes of (u_a, u_b) and (θx_a, θx_b)), scaled by
+    (1+α) [N/m, N·m/rad]; zeros off the wall. The point's tangent block is coefficient × N Nᵀ.
     """
     elements, xis, lengths = string.point_element, string.point_xi, string.element_length
-    if elements.size == 0:
-        return
     scale = 1.0 + alpha
     n_nodes = q.size // N_DOF
-    bending = np.empty(4)
-    bending_z = np.empty(4)
-    linear = np.empty(2)
-    plane_v = np.empty(4, dtype=np.int64)
-    plane_w = np.empty(4, dtype=np.int64)
-    pair_u = np.empty(2, dtype=np.int64)
-    pair_tx = np.empty(2, dtype=np.int64)
     for p in range(elements.size):
+        for c in range(N_POINT_TANGENT):
+            out[p, c] = 0.0
         i = n_nodes + p
         a = N_DOF * elements[p]
         b = a + N_DOF
-        xi = xis[p]
-        h1, h2, h3, h4 = hermite(xi, lengths[elements[p]])
+        h1, h2, h3, h4 = hermite(xis[p], lengths[elements[p]])
         y = h1 * q[a + V] + h2 * q[a + TZ] + h3 * q[b + V] + h4 * q[b + TZ]
         z = h1 * q[a + W] - h2 * q[a + TY] + h3 * q[b + W] - h4 * q[b + TY]
         r = math.sqrt(y * y + z * z)
@@ -631,16 +626,83 @@ def contact_point_tangent(q, c1, alpha, string, state, position, matrix):
         ny, nz = y / r, z / r
         normal_stiffness = string.wall_stiffness[i] + c1 * string.wall_damping[i]
         hoop = state.normal[i] / r
+        out[p, P_PLANE_V] = scale * (normal_stiffness * ny * ny + hoop * nz * nz)
+        out[p, P_PLANE_W] = scale * (normal_stiffness * nz * nz + hoop * ny * ny)
+        if state.wall_stuck[i]:
+            stick = scale * (string.stick_stiffness[i] + c1 * string.stick_damping[i])
+            out[p, P_STICK_U] = stick
+            out[p, P_STICK_TX] = stick * string.contact_radius[i] ** 2
+
+
+@inline_kernel
+def _point_shapes(string, p):
+    """Node DOF offsets and shapes of point ``p``: (a, b, Hermite h1..h4, linear l_a, l_b)."""
+    a = N_DOF * string.point_element[p]
+    xi = string.point_xi[p]
+    h1, h2, h3, h4 = hermite(xi, string.element_length[string.point_element[p]])
+    return a, a + N_DOF, h1, h2, h3, h4, 1.0 - xi, xi
+
+
+@kernel
+def add_contact_point_blocks(string, coefficients, position, matrix):
+    """matrix += Σ_p coefficient × N Nᵀ of every contact point (:func:`contact_point_coefficients`).
+
+    The blocks stay inside one element and one DOF kind, so they fit both the node-major band
+    (half-bandwidth 11) and the decoupled one (3); ``position`` maps a node-major DOF to its
+    column (the identity for node-major storage).
+    """
+    bending = np.empty(4)
+    bending_z = np.empty(4)
+    linear = np.empty(2)
+    plane_v = np.empty(4, dtype=np.int64)
+    plane_w = np.empty(4, dtype=np.int64)
+    pair_u = np.empty(2, dtype=np.int64)
+    pair_tx = np.empty(2, dtype=np.int64)
+    for p in range(string.point_element.size):
+        a, b, h1, h2, h3, h4, l1, l2 = _point_shapes(string, p)
         bending[0], bending[1], bending[2], bending[3] = h1, h2, h3, h4
         bending_z[0], bending_z[1], bending_z[2], bending_z[3] = h1, -h2, h3, -h4
         plane_v[0], plane_v[1], plane_v[2], plane_v[3] = a + V, a + TZ, b + V, b + TZ
         plane_w[0], plane_w[1], plane_w[2], plane_w[3] = a + W, a + TY, b + W, b + TY
-        _add_rank_one(matrix, position, plane_v, bending, scale * (normal_stiffness * ny * ny + hoop * nz * nz))
-        _add_rank_one(matrix, position, plane_w, bending_z, scale * (normal_stiffness * nz * nz + hoop * ny * ny))
-        if state.wall_stuck[i]:
-            stick = string.stick_stiffness[i] + c1 * string.stick_damping[i]
-            linear[0], linear[1] = 1.0 - xi, xi
-            pair_u[0], pair_u[1] = a + U, b + U
-            pair_tx[0], pair_tx[1] = a + TX, b + TX
-            _add_rank_one(matrix, position, pair_u, linear, scale * stick)
-            _add_rank_one(matrix, position, pair_tx, linear, scale * stick * string.contact_radius[i] ** 2)
+        linear[0], linear[1] = l1, l2
+        pair_u[0], pair_u[1] = a + U, b + U
+        pair_tx[0], pair_tx[1] = a + TX, b + TX
+        _add_rank_one(matrix, position, plane_v, bending, coefficients[p, P_PLANE_V])
+        _add_rank_one(matrix, position, plane_w, bending_z, coefficients[p, P_PLANE_W])
+        _add_rank_one(matrix, position, pair_u, linear, coefficients[p, P_STICK_U])
+        _add_rank_one(matrix, position, pair_tx, linear, coefficients[p, P_STICK_TX])
+
+
+@kernel
+def add_contact_point_product(string, coefficients, x, scale, out):
+    """out += scale × P x, P = Σ_p coefficient × N Nᵀ the contact points' tangent blocks."""
+    for p in range(string.point_element.size):
+        a, b, h1, h2, h3, h4, l1, l2 = _point_shapes(string, p)
+        s = scale * coefficients[p, P_PLANE_V] * (h1 * x[a + V] + h2 * x[a + TZ] + h3 * x[b + V] + h4 * x[b + TZ])
+        out[a + V] += h1 * s
+        out[a + TZ] += h2 * s
+        out[b + V] += h3 * s
+        out[b + TZ] += h4 * s
+        s = scale * coefficients[p, P_PLANE_W] * (h1 * x[a + W] - h2 * x[a + TY] + h3 * x[b + W] - h4 * x[b + TY])
+        out[a + W] += h1 * s
+        out[a + TY] -= h2 * s
+        out[b + W] += h3 * s
+        out[b + TY] -= h4 * s
+        s = scale * coefficients[p, P_STICK_U] * (l1 * x[a + U] + l2 * x[b + U])
+        out[a + U] += l1 * s
+        out[b + U] += l2 * s
+        s = scale * coefficients[p, P_STICK_TX] * (l1 * x[a + TX] + l2 * x[b + TX])
+        out[a + TX] += l1 * s
+        out[b + TX] += l2 * s
+
+
+@kernel
+def contact_point_tangent(q, c1, alpha, string, state, position, matrix):
+    """Add the tangent of the contact points inside elements to the band ``matrix``.
+
+    :func:`contact_point_coefficients` then :func:`add_contact_point_blocks`, for callers that
+    keep no coefficients (statics, modes).
+    """
+    coefficients = np.empty((string.point_element.size, N_POINT_TANGENT))
+    contact_point_coefficients(q, c1, alpha, string, state, coefficients)
+    add_contact_point_blocks(string, coefficients, position, matrix)

@@ -15,7 +15,8 @@ from drill_sim._jit import kernel
 import numpy as np
 
 from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factorise_pinned, with_diagonal
-from drill_sim.physics._kernels import contact_point_tangent, nonlinear_force, surface_at, surface_push, tangent_diagonal
+from drill_sim.physics._kernels import (add_contact_point_blocks, add_contact_point_product, contact_point_coefficients,
+                                       nonlinear_force, surface_at, surface_push, tangent_diagonal)
 from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
 from drill_sim.physics.dofs import TX
 
@@ -44,10 +45,14 @@ class LinearMatrices(NamedTuple):
 
 
 class Factor(NamedTuple):
-    """The effective matrix S = c₀M + (1+α)(K + c₁C) + diag(tangent) and its Cholesky factor."""
+    """The effective matrix S = c₀M + (1+α)(K + c₁C) + T and its Cholesky factor.
+
+    T, the nonlinear tangent, is a diagonal at the nodes plus the contact points' element blocks.
+    """
 
     rows: np.ndarray  # factor of S in the decoupled order, row layout (linalg._kernels)
-    diagonal: np.ndarray  # the tangent diagonal included in S, node-major
+    diagonal: np.ndarray  # T's diagonal at the nodes, node-major
+    point_tangent: np.ndarray  # T's contact point blocks (physics._kernels.contact_point_coefficients)
     base: np.ndarray  # c₀M + (1+α)(K + c₁C) in decoupled lower band storage (no tangent)
     stiffness_damping: tuple  # K + c₁C as node blocks
     position: np.ndarray  # node-major DOF → decoupled position (banded.decoupled_order)
@@ -73,7 +78,8 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     means not converged and the caller refactorises. ``state`` is not modified; the trial goes to
     ``trial``. The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products
     once per step and then updated without products: a correction Δ changes it by S_lin Δ, and
-    S Δ = -R by construction, so S_lin Δ = -R - D Δ with D the tangent diagonal in S.
+    S Δ = -R by construction, so S_lin Δ = -R - T Δ with T the tangent in S (its diagonal and the
+    contact points' blocks).
     """
     q, v, a, fixed = state.q, state.v, state.a, string.fixed
     q1, v1, a1, g1 = trial.q, trial.v, trial.a, trial.g
@@ -124,10 +130,11 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
                 g1[i] = 0.0 if fixed[i] else g1[i] + predictor[i]
             return it, relative
         for i in range(n):
-            linear[i] -= residual[i]  # S_lin Δ = -R - D Δ, first part
+            linear[i] -= residual[i]  # S_lin Δ = -R - T Δ, first part
         decoupled_solve(rows, position, residual, solve_work)
         for i in range(n):
             if fixed[i]:
+                residual[i] = 0.0
                 continue
             dq = -residual[i]
             q1[i] += dq
@@ -135,6 +142,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             a1[i] += c0 * dq
             total[i] += dq
             linear[i] -= diagonal[i] * dq
+        add_contact_point_product(string, factor.point_tangent, residual, 1.0, linear)  # - T_points Δ, Δ = -residual
     return max_iter + 1, relative
 
 
@@ -143,11 +151,12 @@ def renew_factor(scheme, factor, string, params, cmd, state):
     """factor ← Cholesky of S with the nonlinear tangent of ``state``. False if S is not SPD.
 
     The tangent is the diagonal at the nodes (:func:`tangent_diagonal`) and the element blocks
-    of the contact points inside elements (:func:`contact_point_tangent`).
+    of the contact points inside elements (:func:`contact_point_coefficients`).
     """
     tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal)
     matrix = with_diagonal(factor.base, factor.position, factor.diagonal)
-    contact_point_tangent(state.q, scheme.c1, scheme.alpha, string, state, factor.position, matrix)
+    contact_point_coefficients(state.q, scheme.c1, scheme.alpha, string, state, factor.point_tangent)
+    add_contact_point_blocks(string, factor.point_tangent, factor.position, matrix)
     return factorise_pinned(matrix, factor.fixed_decoupled, factor.rows)
 
 

@@ -67,6 +67,7 @@ class _Level:
     stiffness_damping: tuple[np.ndarray, np.ndarray]  # K + c₁C as node blocks
     rows: np.ndarray | None = None  # the current factor (row layout), None until first factorised
     diagonal: np.ndarray | None = None  # the tangent diagonal inside it
+    point_tangent: np.ndarray | None = None  # the contact points' tangent blocks inside it
 
 
 @dataclass
@@ -248,20 +249,23 @@ class Simulator:
         return self._levels[depth]
 
     def _factor(self, level: _Level) -> kern.Factor:
-        assert level.rows is not None and level.diagonal is not None, "factorised on first use"
-        return kern.Factor(level.rows, level.diagonal, level.base_matrix, level.stiffness_damping, self._position,
-                           self._fixed_decoupled)
+        assert level.rows is not None and level.diagonal is not None and level.point_tangent is not None, \
+            "factorised on first use"
+        return kern.Factor(level.rows, level.diagonal, level.point_tangent, level.base_matrix, level.stiffness_damping,
+                           self._position, self._fixed_decoupled)
 
     @staticmethod
-    def _factor_copy(level: _Level) -> tuple[np.ndarray, np.ndarray]:
-        assert level.rows is not None and level.diagonal is not None, "factorised on first use"
-        return level.rows.copy(), level.diagonal.copy()
+    def _factor_copy(level: _Level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        assert level.rows is not None and level.diagonal is not None and level.point_tangent is not None, \
+            "factorised on first use"
+        return level.rows.copy(), level.diagonal.copy(), level.point_tangent.copy()
 
     def _factorise(self, level: _Level, state: pb.StepState, commands: np.ndarray) -> None:
         """Factor the effective matrix of ``level`` with the tangent of ``state``."""
         n = self.model.n_dof
         level.rows = np.empty((n, level.base_matrix.shape[0]))
         level.diagonal = np.zeros(n)
+        level.point_tangent = np.zeros((self.string.point_element.size, physics_kernels.N_POINT_TANGENT))
         if not kern.renew_factor(level.scheme, self._factor(level), self.string, self.params, commands, state):
             level.rows = None  # the next step factorises again
             raise self._failure(0, math.nan, state.axial_force)
@@ -373,7 +377,8 @@ class Simulator:
             self._initial_stale = False
         self.state = self._initial.copy()
         del self._levels[1:]
-        self._levels[0].rows, self._levels[0].diagonal = (f.copy() for f in self._initial_factor)
+        level = self._levels[0]
+        level.rows, level.diagonal, level.point_tangent = (f.copy() for f in self._initial_factor)
 
     # ------------------------------------------------------------------ stepping
 

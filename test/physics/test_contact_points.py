@@ -119,6 +119,52 @@ def test_the_point_tangent_fits_the_decoupled_band() -> None:
     assert np.abs(decoupled[:, :n]).max() > 0 and np.abs(decoupled[:, n : 2 * n]).max() > 0  # stick on u and θx
 
 
+def test_the_point_product_is_the_point_blocks_times_a_vector() -> None:
+    """add_contact_point_product (the Newton update's T Δ) and add_contact_point_blocks are one P, to rounding."""
+    rng = np.random.default_rng(5)
+    model, string, params, q = _pressed_string(rng, friction=True)
+    committed, trial = pb.new_step_state(model), pb.new_step_state(model)
+    committed.q[:] = q
+    kern.wall_forces(q, np.zeros_like(q), string, params.contact, committed, trial)
+    trial.wall_stuck[: model.n_nodes + model.contact_element.size // 2] = 1  # some points stuck, some sliding
+    coefficients = np.zeros((model.contact_element.size, kern.N_POINT_TANGENT))
+    kern.contact_point_coefficients(q, 400.0, -0.05, string, trial, coefficients)
+    assert np.count_nonzero(coefficients[:, kern.P_STICK_TX]) > 0 and np.count_nonzero(coefficients[:, kern.P_STICK_TX] == 0) > 0
+    band = banded.empty_band(model.n_dof)
+    kern.add_contact_point_blocks(string, coefficients, np.arange(model.n_dof), band)
+    x = rng.standard_normal(model.n_dof)
+    product = np.zeros(model.n_dof)
+    kern.add_contact_point_product(string, coefficients, x, -1.0, product)
+    expected = -(banded.to_dense(band) @ x)
+    assert np.abs(product - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("element", [10.0, 25.0])
+def test_every_step_satisfies_its_equation_of_motion_to_the_solver_tolerance(element: float) -> None:
+    """M a₁ + (1+α) g₁ - α g₀ = 0 to ``solver.tolerance`` × force scale after each committed step.
+
+    The Newton update keeps the residual's linear part without products through S_lin Δ = -R - T Δ;
+    on a coarse mesh T includes the points' element blocks, which it once left out: the steps then
+    converged to a residual 19× the tolerance (mesh 25 m).
+    """
+    from drill_sim.linalg._kernels import block_matvec_add
+
+    sim = Simulator(config.load("config/default.yaml", [f"mesh.max_element_length={element}"]))
+    assert (sim.string.point_element.size > 0) == (element > sim.config.contact.point_spacing)
+    sim.advance(1.0)
+    worst = 0.0
+    for _ in range(100):
+        g0 = sim.state.g.copy()
+        sim.step()
+        state = sim.state.kernel_state
+        residual = np.zeros(state.a.size)
+        block_matvec_add(sim.matrices.mass[0], sim.matrices.mass[1], state.a, 1.0, residual)
+        residual += (1.0 + sim.alpha) * state.g - sim.alpha * g0
+        residual[sim.model.fixed] = 0.0
+        worst = max(worst, np.abs(residual).max() / sim.force_scale)
+    assert worst <= sim.config.solver.tolerance * 1.001
+
+
 @pytest.mark.parametrize("element", [30.0, 50.0])
 def test_the_wall_carries_the_buoyed_weight_on_a_coarse_mesh(element: float) -> None:
     """Frictionless at rest, the wall force over the drill pipe is its buoyed weight (1 %)."""
