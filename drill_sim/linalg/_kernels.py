@@ -32,9 +32,12 @@ def band_rows_from_lapack(factor, out):
 def band_cholesky(ab, out):
     """Cholesky factor L (A = L Lᵀ) of a LAPACK lower band matrix into the row layout.
 
-    Returns False if A is not positive definite.
+    Returns False if A is not positive definite. Half-bandwidth 3, the decoupled order's, has its
+    own unrolled loop (:func:`_cholesky_bandwidth_3`): the time stepper renews that factor often.
     """
     bands, n = ab.shape
+    if bands == 4:
+        return _cholesky_bandwidth_3(ab, out)
     bw = bands - 1
     for i in range(n):
         for m in range(bands):
@@ -57,6 +60,31 @@ def band_cholesky(ab, out):
                 out[i, m] = s / out[j, bw]
     for i in range(n):
         out[i, bw] = 1.0 / out[i, bw]
+    return True
+
+
+@kernel
+def _cholesky_bandwidth_3(ab, out):
+    """:func:`band_cholesky` for half-bandwidth 3, the row's three neighbours kept in registers.
+
+    Row i of L: l_k = (A[i, i-3+k] - Σ_{m<k} l_m L[i-3+k, i-3+m]) / L[i-3+k, i-3+k], k = 0, 1, 2,
+    then L_ii = sqrt(A_ii - Σ l_k²); the row layout keeps 1/L_ii, so no division is repeated.
+    """
+    n = ab.shape[1]
+    for i in range(n):
+        l0 = l1 = l2 = 0.0
+        if i >= 3:
+            l0 = ab[3, i - 3] * out[i - 3, 3]
+        if i >= 2:
+            r = out[i - 2]
+            l1 = (ab[2, i - 2] - l0 * r[2]) * r[3]
+        if i >= 1:
+            r = out[i - 1]
+            l2 = (ab[1, i - 1] - l0 * r[1] - l1 * r[2]) * r[3]
+        d = ab[0, i] - l0 * l0 - l1 * l1 - l2 * l2
+        if not d > 0.0:
+            return False
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = l0, l1, l2, 1.0 / math.sqrt(d)
     return True
 
 

@@ -537,13 +537,39 @@ def net_force(q, v, dt, matrices, string, params, cmd, committed, surface, trial
             g[i] = 0.0
 
 
+@inline_kernel
+def friction_stiffness(k_t, c_t, stuck, force_c, force_a, rate_c, rate_u, dt, c1):
+    """Tangent of a contact point's friction in its circumferential and axial slip [N/m].
+
+    The return mapping of :func:`wall_contact` differentiated; ``k_t``, ``c_t``: the point's stick
+    spring and damper, ``force_*``: its friction force now [N], ``rate_*``: its slip rates [m/s].
+    Stuck, the force is the trial f = f₀ - k_t s - c_t ṡ: stiffness k = k_t + c₁ c_t both ways.
+    Sliding, it is the trial scaled back to capacity, F = μ F_n f/|f|, whose derivative
+    (μ F_n/|f|) k (I - d dᵀ), d = F/|F|, the radial return of plasticity (Simo & Hughes 1998,
+    ch. 2), keeps the part across the slip: a contact sliding round the hole still holds the
+    pipe axially with nearly the full stick spring while |f| is barely above capacity, as it is
+    in every slow slip. The Stribeck slope dμ/dv along d is left out (c₁ (μ_s - μ_k)/v_s F_n is
+    under 1 % of the matrix on the default rig). |f| is not kept; in steady sliding at slip
+    speed v it is μ F_n + (k_t Δt + c_t) v, which the ratio uses. Scalars only: helpers that
+    take the bundles cost ~150 ns a call here (measured), ten times their arithmetic.
+    """
+    k = k_t + c1 * c_t
+    if stuck:
+        return k, k
+    capacity = math.sqrt(force_c * force_c + force_a * force_a)
+    if capacity == 0.0:
+        return 0.0, 0.0
+    ratio = capacity / (capacity + (k_t * dt + c_t) * math.sqrt(rate_c * rate_c + rate_u * rate_u))
+    d_c, d_a = force_c / capacity, force_a / capacity
+    return k * ratio * (1.0 - d_c * d_c), k * ratio * (1.0 - d_a * d_a)
+
+
 @kernel
 def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive, mud).
 
     Contact: the diagonal of k n nᵀ + (F_n/r)(I - n nᵀ) [N/m] (normal spring; the hoop stiffness
-    of a pipe moved along the round wall). Stick springs and their damping only where the contact
-    is stuck now, since a sliding contact has none. The bit: cutting stiffness n_b ζ ε a (and the
+    of a pipe moved along the round wall), and the friction's (:func:`friction_stiffness`). The bit: cutting stiffness n_b ζ ε a (and the
     wear-flat ramp while it builds), its stick spring while stuck. The drive's PI loop. All scaled
     by (1+α) and with velocity terms through ∂v₁/∂q₁ = c₁ [1/s]. The modified Newton iteration
     only needs this close; the factor is renewed when steps stall.
@@ -553,7 +579,8 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
     scale = 1.0 + alpha
     clearance, arms, normal, stuck = string.clearance, string.contact_radius, state.normal, state.wall_stuck
     k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
-    for i in range(q.size // N_DOF):  # the nodes; points inside elements: contact_point_tangent
+    friction = state.wall_force
+    for i in range(q.size // N_DOF):  # the nodes; points inside elements: contact_point_coefficients
         o = N_DOF * i
         r = math.sqrt(q[o + V] ** 2 + q[o + W] ** 2)
         if r > clearance[i]:
@@ -562,10 +589,13 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
             hoop = normal[i] / r
             out[o + V] += scale * (normal_stiffness * ny * ny + hoop * nz * nz)
             out[o + W] += scale * (normal_stiffness * nz * nz + hoop * ny * ny)
-            if stuck[i]:
-                stick = k_stick[i] + c1 * c_stick[i]
-                out[o + U] += scale * stick
-                out[o + TX] += scale * stick * arms[i] ** 2
+            rate_c = -nz * state.v[o + V] + ny * state.v[o + W] + arms[i] * state.v[o + TX]
+            circumferential, axial = friction_stiffness(k_stick[i], c_stick[i], stuck[i], friction[i, 0], friction[i, 1],
+                                                        rate_c, state.v[o + U], dt, c1)
+            out[o + U] += scale * axial
+            out[o + TX] += scale * circumferential * arms[i] ** 2
+            out[o + V] += scale * circumferential * nz * nz  # the slip along t = (-n_z, n_y) moves the pipe too
+            out[o + W] += scale * circumferential * ny * ny
     bit_p, rock, bit = params.bit, params.rock, state.bit
     u_dof = string.bit_dof
     if bit_p.law == BIT_RGD:
@@ -599,13 +629,14 @@ P_PLANE_V, P_PLANE_W, P_STICK_U, P_STICK_TX, N_POINT_TANGENT = 0, 1, 2, 3, 4
 
 
 @kernel
-def contact_point_coefficients(q, c1, alpha, string, state, out):
+def contact_point_coefficients(q, dt, c1, alpha, string, state, out):
     """The tangent of each contact point inside an element, as four stiffnesses per point.
 
     The point's normal and hoop stiffness (as :func:`tangent_diagonal` has at a node) along y
     (``P_PLANE_V``, over the element's (v, θz) DOFs through the Hermite shapes) and z
-    (``P_PLANE_W``, over (w, θy)), and the stick springs while stuck, axial (``P_STICK_U``) and
-    torsional (``P_STICK_TX``, over the linear shapes of (u_a, u_b) and (θx_a, θx_b)), scaled by
+    (``P_PLANE_W``, over (w, θy)), and the friction's (:func:`friction_stiffness`), axial
+    (``P_STICK_U``) and torsional (``P_STICK_TX``, over the linear shapes of (u_a, u_b) and
+    (θx_a, θx_b)), scaled by
     (1+α) [N/m, N·m/rad]; zeros off the wall. The point's tangent block is coefficient × N Nᵀ.
     """
     elements, xis, lengths = string.point_element, string.point_xi, string.element_length
@@ -628,10 +659,16 @@ def contact_point_coefficients(q, c1, alpha, string, state, out):
         hoop = state.normal[i] / r
         out[p, P_PLANE_V] = scale * (normal_stiffness * ny * ny + hoop * nz * nz)
         out[p, P_PLANE_W] = scale * (normal_stiffness * nz * nz + hoop * ny * ny)
-        if state.wall_stuck[i]:
-            stick = scale * (string.stick_stiffness[i] + c1 * string.stick_damping[i])
-            out[p, P_STICK_U] = stick
-            out[p, P_STICK_TX] = stick * string.contact_radius[i] ** 2
+        l1, l2 = 1.0 - xis[p], xis[p]
+        v = state.v
+        rate_c = (-nz * (h1 * v[a + V] + h2 * v[a + TZ] + h3 * v[b + V] + h4 * v[b + TZ])
+                  + ny * (h1 * v[a + W] - h2 * v[a + TY] + h3 * v[b + W] - h4 * v[b + TY])
+                  + string.contact_radius[i] * (l1 * v[a + TX] + l2 * v[b + TX]))
+        circumferential, axial = friction_stiffness(
+            string.stick_stiffness[i], string.stick_damping[i], state.wall_stuck[i], state.wall_force[i, 0],
+            state.wall_force[i, 1], rate_c, l1 * v[a + U] + l2 * v[b + U], dt, c1)
+        out[p, P_STICK_U] = scale * axial
+        out[p, P_STICK_TX] = scale * circumferential * string.contact_radius[i] ** 2
 
 
 @inline_kernel
@@ -697,12 +734,12 @@ def add_contact_point_product(string, coefficients, x, scale, out):
 
 
 @kernel
-def contact_point_tangent(q, c1, alpha, string, state, position, matrix):
+def contact_point_tangent(q, dt, c1, alpha, string, state, position, matrix):
     """Add the tangent of the contact points inside elements to the band ``matrix``.
 
     :func:`contact_point_coefficients` then :func:`add_contact_point_blocks`, for callers that
     keep no coefficients (statics, modes).
     """
     coefficients = np.empty((string.point_element.size, N_POINT_TANGENT))
-    contact_point_coefficients(q, c1, alpha, string, state, coefficients)
+    contact_point_coefficients(q, dt, c1, alpha, string, state, coefficients)
     add_contact_point_blocks(string, coefficients, position, matrix)

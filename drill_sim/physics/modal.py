@@ -85,7 +85,7 @@ def linearised_matrices(model: DrillstringModel, boundary: ModalBoundary = Modal
             stiffness[0, iv + 1] += k * nz * nz + hoop * ny * ny
         if model.contact_element.size:  # the points inside long elements, as the time stepper has them
             state = bundles.new_step_state(model)._replace(normal=eq.normal_force)
-            kernels.contact_point_tangent(eq.q, 0.0, 0.0, bundles.string_arrays(model), state,
+            kernels.contact_point_tangent(eq.q, 1.0, 0.0, 0.0, bundles.string_arrays(model), state,
                                           np.arange(model.n_dof), stiffness)
     fixed = model.fixed.copy()
     top_u, top_t = model.dof(0, "u"), model.dof(0, "theta_x")

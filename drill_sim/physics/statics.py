@@ -204,4 +204,4 @@ class _Scratch:
         diagonal[bit_u] = 0.0
         diagonal[bit_u + TX] = 0.0
         tangent[0] += diagonal
-        kern.contact_point_tangent(q, 0.0, 0.0, self.string, state, self.node_major, tangent)
+        kern.contact_point_tangent(q, 1.0, 0.0, 0.0, self.string, state, self.node_major, tangent)

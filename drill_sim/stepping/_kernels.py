@@ -33,7 +33,7 @@ class Scheme(NamedTuple):
     c1: float  # γ / (β Δt) [1/s]
     tolerance: float  # Newton convergence: max |residual| / force_scale
     force_scale: float  # reference force of the residual norm [N]
-    refactor_after: int  # a step needing more iterations renews the factor for the next
+    renew_at: int  # the iteration of a step that first renews the factor from the iterate's tangent
 
 
 class LinearMatrices(NamedTuple):
@@ -74,9 +74,14 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     """One HHT-α step by modified Newton with the pre-factorised effective matrix S.
 
     Solves M a₁ + (1+α) g(q₁, v₁) - α g₀ = 0 for a₁, with Newmark's q₁ = q + Δt v + Δt²((½-β)a + βa₁)
-    and v₁ = v + Δt((1-γ)a + γa₁). Returns (iterations, relative residual); iterations > max_iter
-    means not converged and the caller refactorises. ``state`` is not modified; the trial goes to
-    ``trial``. The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products
+    and v₁ = v + Δt((1-γ)a + γa₁). Returns (iterations, relative residual, renewed); iterations >
+    max_iter means not converged and the caller refactorises. An iterate that reaches iteration
+    ``scheme.renew_at`` renews the factor from its own tangent (:func:`renew_factor`) and goes on
+    with it: a contact that stuck or broke loose in this step changes the tangent, and waiting for
+    the step to fail or end costs more iterations than the factor (measured: with the Stribeck wall,
+    2000 of 15 000 steps failed 8 iterations when the factor was renewed only after a step).
+    ``renewed`` is 1 then, -1 if the renewed matrix was not positive definite (the factor is then
+    unusable), else 0. ``state`` is not modified; the trial goes to ``trial``. The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products
     once per step and then updated without products: a correction Δ changes it by S_lin Δ, and
     S Δ = -R by construction, so S_lin Δ = -R - T Δ with T the tangent in S (its diagonal and the
     contact points' blocks).
@@ -106,6 +111,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
         linear[i] *= scale
     block_matvec_add(matrices.mass[0], matrices.mass[1], a1, 1.0, linear)
     relative = 0.0
+    renewed = 0
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, dt, string, params, cmd, state, surface, trial)
         worst = 0.0
@@ -121,14 +127,18 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             elif r != r:  # NaN: the iteration left the physical range
                 diverged = True
         if diverged or worst == math.inf:
-            return max_iter + 1, math.inf
+            return max_iter + 1, math.inf, renewed
         relative = worst / scheme.force_scale
         if relative <= scheme.tolerance:
             # g₁ = K q₁ + C v₁ + f_nl - f_ext; the linear part moved by (K + c₁C) Σ Δ since the predictor
             block_matvec_add(factor.stiffness_damping[0], factor.stiffness_damping[1], total, 1.0, predictor)
             for i in range(n):
                 g1[i] = 0.0 if fixed[i] else g1[i] + predictor[i]
-            return it, relative
+            return it, relative, renewed
+        if it == scheme.renew_at:
+            if not renew_factor(scheme, factor, string, params, cmd, trial):
+                return max_iter + 1, math.inf, -1
+            renewed = 1
         for i in range(n):
             linear[i] -= residual[i]  # S_lin Δ = -R - T Δ, first part
         decoupled_solve(rows, position, residual, solve_work)
@@ -143,7 +153,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             total[i] += dq
             linear[i] -= diagonal[i] * dq
         add_contact_point_product(string, factor.point_tangent, residual, 1.0, linear)  # - T_points Δ, Δ = -residual
-    return max_iter + 1, relative
+    return max_iter + 1, relative, renewed
 
 
 @kernel
@@ -155,7 +165,7 @@ def renew_factor(scheme, factor, string, params, cmd, state):
     """
     tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal)
     matrix = with_diagonal(factor.base, factor.position, factor.diagonal)
-    contact_point_coefficients(state.q, scheme.c1, scheme.alpha, string, state, factor.point_tangent)
+    contact_point_coefficients(state.q, scheme.dt, scheme.c1, scheme.alpha, string, state, factor.point_tangent)
     add_contact_point_blocks(string, factor.point_tangent, factor.position, matrix)
     return factorise_pinned(matrix, factor.fixed_decoupled, factor.rows)
 
@@ -219,26 +229,25 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
                   counters):
     """Up to ``n_steps`` full steps, stopping before the first that stalls.
 
-    The common case of :meth:`Simulator.advance` without a Python round trip per step. After a
-    step that took more than ``scheme.refactor_after`` iterations the factor is renewed from the
-    new state's tangent (``counters[0]`` counts these); a band of half-width 3 costs about a
-    solve. Returns the number of steps committed; the caller takes a stalled step through the
-    slow path (refactorisation, then step halving). If the renewed matrix is not positive
-    definite, ``counters[1]`` is set and the batch ends after the step that was committed.
-    ``counters[2]`` adds up the Newton iterations of the committed steps.
+    The common case of :meth:`Simulator.advance` without a Python round trip per step; the factor
+    renewals inside steps (:func:`hht_step`) are counted in ``counters[0]``. Returns the number of
+    steps committed; the caller takes a stalled step through the slow path (refactorisation, then
+    step halving). If a renewed matrix is not positive definite, ``counters[1]`` is set and the
+    batch ends before that step. ``counters[2]`` adds up the Newton iterations of the committed
+    steps.
     """
     for k in range(n_steps):
         hook = apply_hook_rate_limit(scheme, params, cmd, state)
-        iterations, _ = hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface, trial, work)
+        iterations, _, renewed = hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface, trial,
+                                          work)
+        if renewed < 0:
+            cmd[C_HOOK] = hook
+            counters[1] = 1
+            return k
+        counters[0] += renewed
         if iterations > max_iter:
             cmd[C_HOOK] = hook
             return k
         commit_step(string, params, state, surface, trial)
         counters[2] += iterations
-        if iterations > scheme.refactor_after:
-            if renew_factor(scheme, factor, string, params, cmd, state):
-                counters[0] += 1
-            else:
-                counters[1] = 1
-                return k + 1
     return n_steps

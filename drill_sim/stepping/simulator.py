@@ -38,7 +38,7 @@ from drill_sim.stepping import _kernels as kern
 from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
-REFACTOR_AFTER = 5  # a step needing more iterations renews the factor for the next (cheap at bandwidth 3)
+RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate first (cheap at bandwidth 3)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
 MAX_BATCH_STEPS = 1 << 20
@@ -242,7 +242,7 @@ class Simulator:
             c0, c1 = 1.0 / (self.beta * dt**2), self.gamma / (self.beta * dt)
             scheme = kern.Scheme(dt=dt, alpha=self.alpha, beta=self.beta, gamma=self.gamma, c0=c0, c1=c1,
                                  tolerance=self.config.solver.tolerance, force_scale=self.force_scale,
-                                 refactor_after=REFACTOR_AFTER)
+                                 renew_at=RENEW_AT)
             base = banded.to_decoupled(c0 * m.mass + (1.0 + self.alpha) * (m.stiffness + c1 * m.damping),
                                        self._position)
             self._levels.append(_Level(scheme, base, banded.to_blocks(m.stiffness + c1 * m.damping)))
@@ -409,9 +409,6 @@ class Simulator:
         if iterations <= self.config.solver.max_iterations:
             kern.commit_step(self.string, self.params, s.kernel_state, s.surface, self._trial)
             s.newton_iterations += iterations
-            if depth == 0 and iterations > REFACTOR_AFTER:  # as advance_steps does
-                self._factorise(level, s.kernel_state, s.commands)
-                s.refactorisations += 1
             return
         s.commands[pb.C_HOOK] = hook
         if depth == MAX_HALVINGS:
@@ -431,8 +428,14 @@ class Simulator:
 
     def _attempt(self, level: _Level, max_iter: int) -> tuple[int, float]:
         s = self.state
-        return kern.hht_step(level.scheme, max_iter, self._factor(level), self.matrices, self.string, self.params,
-                             s.commands, s.kernel_state, s.surface, self._trial, self._work)
+        iterations, residual, renewed = kern.hht_step(level.scheme, max_iter, self._factor(level), self.matrices,
+                                                      self.string, self.params, s.commands, s.kernel_state, s.surface,
+                                                      self._trial, self._work)
+        if renewed < 0:
+            level.rows = None
+            raise self._failure(0, math.nan, self._trial.axial_force)
+        s.refactorisations += renewed
+        return iterations, residual
 
     def advance(self, duration: float, stop: Callable[[], bool] | None = None) -> bool:
         """Step until ``duration`` more simulated seconds have passed (whole steps).

@@ -17,7 +17,7 @@ from drill_sim.errors import StaticsError
 from drill_sim.linalg import banded
 from drill_sim.physics import _kernels as kern
 from drill_sim.physics import bundles as pb
-from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, V, W
+from drill_sim.physics.dofs import N_DOF, TX, TY, TZ, U, V, W
 from drill_sim.physics.model import build_model
 from drill_sim.physics.statics import solve_static
 from drill_sim.stepping.simulator import Simulator
@@ -86,7 +86,7 @@ def test_point_tangent_is_the_derivative_of_the_wall_force() -> None:
     band, diagonal = banded.empty_band(model.n_dof), np.zeros(model.n_dof)
     kern.tangent_diagonal(q, 1.0, 0.0, 0.0, string, params, pb.new_commands(), state, diagonal)
     band[0] += diagonal
-    kern.contact_point_tangent(q, 0.0, 0.0, string, state, np.arange(model.n_dof), band)
+    kern.contact_point_tangent(q, 1.0, 0.0, 0.0, string, state, np.arange(model.n_dof), band)
     tangent = banded.to_dense(band)
     planes = ((V, TZ), (W, TY))  # the tangent leaves out the v-w coupling of n nᵀ (decoupled solve)
     step = 1e-7
@@ -111,9 +111,9 @@ def test_the_point_tangent_fits_the_decoupled_band() -> None:
     trial.wall_stuck[:] = 1  # the stick springs too
     position = banded.decoupled_order(model.n_nodes)
     decoupled = np.zeros((banded.DECOUPLED_BANDWIDTH + 1, model.n_dof))
-    kern.contact_point_tangent(q, 0.0, 0.0, string, trial, position, decoupled)
+    kern.contact_point_tangent(q, 1.0, 0.0, 0.0, string, trial, position, decoupled)
     node_major = banded.empty_band(model.n_dof)
-    kern.contact_point_tangent(q, 0.0, 0.0, string, trial, np.arange(model.n_dof), node_major)
+    kern.contact_point_tangent(q, 1.0, 0.0, 0.0, string, trial, np.arange(model.n_dof), node_major)
     assert np.abs(banded.to_decoupled(node_major, position) - decoupled).max() == 0.0
     n = model.n_nodes
     assert np.abs(decoupled[:, :n]).max() > 0 and np.abs(decoupled[:, n : 2 * n]).max() > 0  # stick on u and θx
@@ -128,7 +128,7 @@ def test_the_point_product_is_the_point_blocks_times_a_vector() -> None:
     kern.wall_forces(q, np.zeros_like(q), string, params.contact, committed, trial)
     trial.wall_stuck[: model.n_nodes + model.contact_element.size // 2] = 1  # some points stuck, some sliding
     coefficients = np.zeros((model.contact_element.size, kern.N_POINT_TANGENT))
-    kern.contact_point_coefficients(q, 400.0, -0.05, string, trial, coefficients)
+    kern.contact_point_coefficients(q, 0.002, 400.0, -0.05, string, trial, coefficients)
     assert np.count_nonzero(coefficients[:, kern.P_STICK_TX]) > 0 and np.count_nonzero(coefficients[:, kern.P_STICK_TX] == 0) > 0
     band = banded.empty_band(model.n_dof)
     kern.add_contact_point_blocks(string, coefficients, np.arange(model.n_dof), band)
@@ -222,3 +222,56 @@ def test_a_sliding_contact_carries_the_stribeck_friction_of_its_slip_speed(strib
         c.kinetic_friction + (c.static_friction - c.kinetic_friction) * np.exp(-speed / stribeck))
     assert trial.wall_stuck[node] == 0
     assert abs(trial.wall_force[node, 0]) == pytest.approx(mu * trial.normal[node], rel=1e-12)
+
+
+@pytest.mark.parametrize("stuck", [True, False])
+def test_the_friction_tangent_is_the_derivative_of_the_wall_force(stuck: bool) -> None:
+    """tangent_diagonal's friction part against central differences of wall_forces at one node, 1e-6.
+
+    Stuck: the stick spring k_t on u, k_t R_c² on θx, and along the hoop direction t on the
+    lateral DOFs. Sliding steadily round the hole at ω (slip R_c ω Δt this step, friction μ_k F_n
+    against it): the radial return's (μ_k F_n/|f|) k_t across the slip, on u, and nothing along it.
+    The ratio's |f| = μ_k F_n + (k_t Δt + c_t) R_c ω is exact for this steady slip.
+    """
+    cfg = config.load("config/default.yaml", ["sections.0.length=90"])
+    model = build_model(cfg)
+    string, params = pb.string_arrays(model), pb.parameters(cfg, model)
+    node, dt, omega = 4, 2e-3, 0.0 if stuck else 2.0
+    o = N_DOF * node
+    q, v = np.zeros(model.n_dof), np.zeros(model.n_dof)
+    q[o + V] = -(model.node_clearance[node] + 0.001)  # on the low side: n = (-1, 0), t = (0, -1)
+    v[o + TX] = omega
+    committed, trial = pb.new_step_state(model), pb.new_step_state(model)
+    committed.q[:] = q
+    kern.wall_forces(q, v, string, params.contact, committed, trial)
+    normal = trial.normal[node]
+    q[o + TX] += omega * dt if not stuck else 1e-6
+    committed.wall_stuck[node] = 1 if stuck else 0
+    committed.wall_force[node] = (0.0, 0.0) if stuck else (-cfg.contact.kinetic_friction * normal, 0.0)
+
+    def force(x: np.ndarray) -> tuple[np.ndarray, pb.StepState]:
+        out = pb.new_step_state(model)
+        kern.wall_forces(x, v, string, params.contact, committed, out)
+        return out.g.copy(), out
+
+    g, state = force(q)
+    assert bool(state.wall_stuck[node]) is stuck
+    state.v[:] = v  # the iterate's velocity, as a step's trial has it
+    tangent = np.zeros(model.n_dof)
+    kern.tangent_diagonal(q, dt, 0.0, 0.0, string, params, pb.new_commands(), state, tangent)
+    for dof in (o + U, o + TX, o + W):
+        h = 1e-9
+        up, down = q.copy(), q.copy()
+        up[dof] += h
+        down[dof] -= h
+        numeric = (force(up)[0][dof] - force(down)[0][dof]) / (2 * h)
+        assert tangent[dof] == pytest.approx(numeric, rel=1e-6, abs=1e-6 * abs(tangent[o + U])), dof - o
+    k_t, arm = string.stick_stiffness[node], string.contact_radius[node]
+    if stuck:
+        assert tangent[o + U] == pytest.approx(k_t, rel=1e-12)
+        assert tangent[o + TX] == pytest.approx(k_t * arm**2, rel=1e-12)
+    else:
+        capacity = cfg.contact.kinetic_friction * normal
+        ratio = capacity / (capacity + (k_t * dt + string.stick_damping[node]) * arm * omega)
+        assert tangent[o + U] == pytest.approx(k_t * ratio, rel=1e-12)
+        assert 0.0 < ratio < 1.0 and tangent[o + TX] == pytest.approx(0.0, abs=1e-9 * k_t)
