@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from drill_sim._jit import kernel
+from drill_sim._jit import inline_kernel, kernel
 
 
 
@@ -32,12 +32,12 @@ def band_rows_from_lapack(factor, out):
 def band_cholesky(ab, out):
     """Cholesky factor L (A = L Lᵀ) of a LAPACK lower band matrix into the row layout.
 
-    Returns False if A is not positive definite. Half-bandwidth 3, the decoupled order's, has its
-    own unrolled loop (:func:`_cholesky_bandwidth_3`): the time stepper renews that factor often.
+    Returns False if A is not positive definite. Half-bandwidth 4, the decoupled order's, has its
+    own unrolled loop (:func:`_cholesky_bandwidth_4`): the time stepper renews that factor often.
     """
     bands, n = ab.shape
-    if bands == 4:
-        return _cholesky_bandwidth_3(ab, out)
+    if bands == 5:
+        return _cholesky_bandwidth_4(ab, out)
     bw = bands - 1
     for i in range(n):
         for m in range(bands):
@@ -64,27 +64,74 @@ def band_cholesky(ab, out):
 
 
 @kernel
-def _cholesky_bandwidth_3(ab, out):
-    """:func:`band_cholesky` for half-bandwidth 3, the row's three neighbours kept in registers.
+def _cholesky_bandwidth_4(ab, out):
+    """:func:`band_cholesky` for half-bandwidth 4, the row's four neighbours kept in registers.
 
-    Row i of L: l_k = (A[i, i-3+k] - Σ_{m<k} l_m L[i-3+k, i-3+m]) / L[i-3+k, i-3+k], k = 0, 1, 2,
-    then L_ii = sqrt(A_ii - Σ l_k²); the row layout keeps 1/L_ii, so no division is repeated.
+    Row i of L: l_k = (A[i, j] - Σ_{m<k} l_m L[j, i-4+m]) / L[j, j], j = i-4+k, k = 0..3, then
+    L_ii = sqrt(A_ii - Σ l_k²); the row layout keeps 1/L_ii, so no division is repeated.
     """
     n = ab.shape[1]
     for i in range(n):
-        l0 = l1 = l2 = 0.0
+        l0 = l1 = l2 = l3 = 0.0
+        if i >= 4:
+            l0 = ab[4, i - 4] * out[i - 4, 4]
         if i >= 3:
-            l0 = ab[3, i - 3] * out[i - 3, 3]
+            r = out[i - 3]
+            l1 = (ab[3, i - 3] - l0 * r[3]) * r[4]
         if i >= 2:
             r = out[i - 2]
-            l1 = (ab[2, i - 2] - l0 * r[2]) * r[3]
+            l2 = (ab[2, i - 2] - l0 * r[2] - l1 * r[3]) * r[4]
         if i >= 1:
             r = out[i - 1]
-            l2 = (ab[1, i - 1] - l0 * r[1] - l1 * r[2]) * r[3]
-        d = ab[0, i] - l0 * l0 - l1 * l1 - l2 * l2
+            l3 = (ab[1, i - 1] - l0 * r[1] - l1 * r[2] - l2 * r[3]) * r[4]
+        d = ab[0, i] - l0 * l0 - l1 * l1 - l2 * l2 - l3 * l3
         if not d > 0.0:
             return False
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = l0, l1, l2, 1.0 / math.sqrt(d)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = l0, l1, l2, l3, 1.0 / math.sqrt(d)
+    return True
+
+
+@inline_kernel
+def _cholesky_row_4(ab, out, i, start):
+    """Row i of :func:`_cholesky_bandwidth_4` in a chain that begins at row ``start``. False if not SPD."""
+    l0 = l1 = l2 = l3 = 0.0
+    if i - 4 >= start:
+        l0 = ab[4, i - 4] * out[i - 4, 4]
+    if i - 3 >= start:
+        r = out[i - 3]
+        l1 = (ab[3, i - 3] - l0 * r[3]) * r[4]
+    if i - 2 >= start:
+        r = out[i - 2]
+        l2 = (ab[2, i - 2] - l0 * r[2] - l1 * r[3]) * r[4]
+    if i - 1 >= start:
+        r = out[i - 1]
+        l3 = (ab[1, i - 1] - l0 * r[1] - l1 * r[2] - l2 * r[3]) * r[4]
+    d = ab[0, i] - l0 * l0 - l1 * l1 - l2 * l2 - l3 * l3
+    out[i, 0], out[i, 1], out[i, 2], out[i, 3] = l0, l1, l2, l3
+    if not d > 0.0:
+        return False
+    out[i, 4] = 1.0 / math.sqrt(d)
+    return True
+
+
+@kernel
+def decoupled_cholesky(ab, out):
+    """:func:`band_cholesky` of a matrix in the decoupled order (banded.decoupled_order), the
+    three chains factorised node by node together, as :func:`decoupled_solve` solves them.
+
+    Equal to :func:`band_cholesky` to the bit (the entries between chains are zero in both); the
+    interleaving only overlaps the chains' square roots and divisions in the processor.
+    """
+    n = ab.shape[1] // 6
+    for i in range(n):
+        ok = _cholesky_row_4(ab, out, i, 0)
+        ok &= _cholesky_row_4(ab, out, n + 2 * i, n)
+        ok &= _cholesky_row_4(ab, out, n + 2 * i + 1, n)
+        ok &= _cholesky_row_4(ab, out, 3 * n + 3 * i, 3 * n)
+        ok &= _cholesky_row_4(ab, out, 3 * n + 3 * i + 1, 3 * n)
+        ok &= _cholesky_row_4(ab, out, 3 * n + 3 * i + 2, 3 * n)
+        if not ok:
+            return False
     return True
 
 
@@ -147,57 +194,60 @@ def block_matvec_add(diagonal, neighbour, x, scale, out):
 
 @kernel
 def _forward_row(rows, work, r):
-    work[r] = (work[r] - rows[r, 0] * work[r - 3] - rows[r, 1] * work[r - 2] - rows[r, 2] * work[r - 1]) * rows[r, 3]
+    work[r] = (work[r] - rows[r, 0] * work[r - 4] - rows[r, 1] * work[r - 3] - rows[r, 2] * work[r - 2]
+               - rows[r, 3] * work[r - 1]) * rows[r, 4]
 
 
 @kernel
 def _backward_row(rows, work, r):
-    x = work[r] * rows[r, 3]
+    x = work[r] * rows[r, 4]
     work[r] = x
-    work[r - 1] -= rows[r, 2] * x
-    work[r - 2] -= rows[r, 1] * x
-    work[r - 3] -= rows[r, 0] * x
+    work[r - 1] -= rows[r, 3] * x
+    work[r - 2] -= rows[r, 2] * x
+    work[r - 3] -= rows[r, 1] * x
+    work[r - 4] -= rows[r, 0] * x
 
 
 @kernel
 def decoupled_solve(rows, position, b, work):
-    """Solve S x = b in place for S factorised in the decoupled order with half-bandwidth 3.
+    """Solve S x = b in place for S factorised in the decoupled order with half-bandwidth 4.
 
-    Same result as gathering b into that order and calling :func:`band_cholesky_solve`, but the four independent
-    chains (axial, torsion, the two bending planes) advance node by node together, so their
-    dependency chains overlap in the processor instead of running one after another; the
-    factor entries that would cross between chains are zero, which makes the row updates safe.
+    Same result as gathering b into that order and calling :func:`band_cholesky_solve`, but the
+    three independent chains (axial; the x-y bending plane; torsion with the x-z plane,
+    banded.decoupled_order) advance node by node together, so their dependency chains overlap
+    in the processor instead of running one after another; the factor entries that would cross
+    between chains are zero, which makes the row updates safe.
     """
     n_dof = b.size
     n = n_dof // 6
     for i in range(n_dof):
         work[position[i]] = b[i]
-    for r in range(3):  # the first rows of the axial chain have no predecessors
+    for r in range(min(4, n)):  # the first rows of the axial chain have no predecessors
         s = work[r]
-        for m in range(3 - r, 3):
-            s -= rows[r, m] * work[r - 3 + m]
-        work[r] = s * rows[r, 3]
+        for m in range(4 - r, 4):
+            s -= rows[r, m] * work[r - 4 + m]
+        work[r] = s * rows[r, 4]
     for i in range(n):
-        if i >= 3:
+        if i >= 4:
             _forward_row(rows, work, i)
-        _forward_row(rows, work, n + i)
-        _forward_row(rows, work, 2 * n + 2 * i)
-        _forward_row(rows, work, 2 * n + 2 * i + 1)
-        _forward_row(rows, work, 4 * n + 2 * i)
-        _forward_row(rows, work, 4 * n + 2 * i + 1)
+        _forward_row(rows, work, n + 2 * i)
+        _forward_row(rows, work, n + 2 * i + 1)
+        _forward_row(rows, work, 3 * n + 3 * i)
+        _forward_row(rows, work, 3 * n + 3 * i + 1)
+        _forward_row(rows, work, 3 * n + 3 * i + 2)
     for i in range(n - 1, -1, -1):
-        _backward_row(rows, work, 4 * n + 2 * i + 1)
-        _backward_row(rows, work, 4 * n + 2 * i)
-        _backward_row(rows, work, 2 * n + 2 * i + 1)
-        _backward_row(rows, work, 2 * n + 2 * i)
-        _backward_row(rows, work, n + i)
-        if i >= 3:
+        _backward_row(rows, work, 3 * n + 3 * i + 2)
+        _backward_row(rows, work, 3 * n + 3 * i + 1)
+        _backward_row(rows, work, 3 * n + 3 * i)
+        _backward_row(rows, work, n + 2 * i + 1)
+        _backward_row(rows, work, n + 2 * i)
+        if i >= 4:
             _backward_row(rows, work, i)
-    for r in range(2, -1, -1):
-        x = work[r] * rows[r, 3]
+    for r in range(min(4, n) - 1, -1, -1):
+        x = work[r] * rows[r, 4]
         work[r] = x
-        for m in range(3 - r, 3):
-            work[r - 3 + m] -= rows[r, m] * x
+        for m in range(4 - r, 4):
+            work[r - 4 + m] -= rows[r, m] * x
     for i in range(n_dof):
         b[i] = work[position[i]]
 
@@ -213,8 +263,8 @@ def with_diagonal(base, position, diagonal):
 
 @kernel
 def factorise_pinned(matrix, fixed_decoupled, factor):
-    """factor ← Cholesky of ``matrix`` with the rows and columns of fixed DOFs replaced by the
-    identity (in place on ``matrix``). False if not SPD."""
+    """factor ← Cholesky of ``matrix`` (decoupled order) with the rows and columns of fixed DOFs
+    replaced by the identity (in place on ``matrix``). False if not SPD."""
     bands, n = matrix.shape
     for i in range(n):
         if fixed_decoupled[i]:
@@ -223,4 +273,4 @@ def factorise_pinned(matrix, fixed_decoupled, factor):
                 if k > 0 and i - k >= 0:
                     matrix[k, i - k] = 0.0
             matrix[0, i] = 1.0
-    return band_cholesky(matrix, factor)
+    return decoupled_cholesky(matrix, factor)

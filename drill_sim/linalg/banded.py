@@ -95,16 +95,22 @@ def reference_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
-# Decoupled order. The linear matrices (M, K, C and so the effective matrix, whose tangent part
-# is diagonal) never couple axial, torsional and the two bending planes; only the nonlinear
-# forces do, and they live in the residual. Numbered plane by plane,
+# Decoupled order. The linear matrices (M, K, C and so the effective matrix) never couple
+# axial, torsional and the two bending planes; only the nonlinear forces do, and they live in
+# the residual, except one coupling the tangent keeps: a wall contact that holds the pipe
+# (stuck, or sliding slowly) ties the node's twist θx to its lateral motion along the wall,
+# k R_c t (physics._kernels.tangent_diagonal). A string lying on the low side of a horizontal
+# hole has its wall tangent t along z, so torsion is numbered with the x-z plane:
 #
-#     [u_0..u_N-1 | θx_0..θx_N-1 | v_0, θz_0, v_1, θz_1, ... | w_0, θy_0, w_1, θy_1, ...]
+#     [u_0..u_N-1 | v_0, θz_0, v_1, θz_1, ... | θx_0, w_0, θy_0, θx_1, w_1, θy_1, ...]
 #
-# the same matrices have half-bandwidth 3 instead of 11, so a solve or product costs about a
-# quarter. The kernels keep node-major vectors and permute only inside the linear algebra.
+# The matrices then have half-bandwidth 4 instead of 11, so a solve or product costs about a
+# third. (Axial, torsion and both planes apart, half-bandwidth 3, was 20 % cheaper per solve
+# but the modified Newton iteration then missed the rolling coupling and took 25 % more
+# iterations per step: measured on the default rig at 3 and 9 rad/s.) The kernels keep
+# node-major vectors and permute only inside the linear algebra.
 
-DECOUPLED_BANDWIDTH = 3
+DECOUPLED_BANDWIDTH = 4
 
 
 def decoupled_order(n_nodes: int) -> np.ndarray:
@@ -113,20 +119,28 @@ def decoupled_order(n_nodes: int) -> np.ndarray:
     node = np.arange(n)
     position = np.empty(6 * n, dtype=np.int64)
     position[0::6] = node  # u
-    position[3::6] = n + node  # θx
-    position[1::6] = 2 * n + 2 * node  # v
-    position[5::6] = 2 * n + 2 * node + 1  # θz
-    position[2::6] = 4 * n + 2 * node  # w
-    position[4::6] = 4 * n + 2 * node + 1  # θy
+    position[1::6] = n + 2 * node  # v
+    position[5::6] = n + 2 * node + 1  # θz
+    position[3::6] = 3 * n + 3 * node  # θx
+    position[2::6] = 3 * n + 3 * node + 1  # w
+    position[4::6] = 3 * n + 3 * node + 2  # θy
     return position
 
 
-def to_decoupled(ab: np.ndarray, position: np.ndarray) -> np.ndarray:
-    """A node-major lower band matrix in the decoupled order, as a lower band of width 3.
+def decoupled_chain(position: np.ndarray) -> np.ndarray:
+    """Chain of each decoupled position: 0 axial, 1 the x-y plane, 2 torsion with the x-z plane."""
+    n = position.size // 6
+    return np.searchsorted(np.array([n, 3 * n]), np.arange(position.size), side="right")
 
-    Raises ValueError if the matrix couples DOF kinds (then the decoupled solve would be wrong).
+
+def to_decoupled(ab: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """A node-major lower band matrix in the decoupled order, as a lower band of width 4.
+
+    Raises ValueError if the matrix couples DOFs of two chains (then the decoupled solve would
+    be wrong) or reaches beyond the band.
     """
     bands, n = ab.shape
+    chain = decoupled_chain(position)
     out = np.zeros((DECOUPLED_BANDWIDTH + 1, n))
     for k in range(bands):
         for j in range(n - k):
@@ -135,7 +149,7 @@ def to_decoupled(ab: np.ndarray, position: np.ndarray) -> np.ndarray:
                 continue
             a, b = position[j + k], position[j]
             lo, hi = min(a, b), max(a, b)
-            if hi - lo > DECOUPLED_BANDWIDTH:
+            if hi - lo > DECOUPLED_BANDWIDTH or chain[lo] != chain[hi]:
                 raise ValueError(f"matrix couples dofs {j} and {j + k} across DOF kinds")
             out[hi - lo, lo] += value
     return out

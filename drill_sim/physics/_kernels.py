@@ -565,17 +565,23 @@ def friction_stiffness(k_t, c_t, stuck, force_c, force_a, rate_c, rate_u, dt, c1
 
 
 @kernel
-def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
+def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out, roll_coupling):
     """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive, mud).
 
     Contact: the diagonal of k n nᵀ + (F_n/r)(I - n nᵀ) [N/m] (normal spring; the hoop stiffness
-    of a pipe moved along the round wall), and the friction's (:func:`friction_stiffness`). The bit: cutting stiffness n_b ζ ε a (and the
+    of a pipe moved along the round wall), and the friction's k_c c cᵀ (:func:`friction_stiffness`)
+    on the point's circumferential slip c = t·(v, w) + R_c θx, t = (-n_z, n_y): its diagonal, and
+    in ``roll_coupling[node]`` its off-diagonal ∂g_w/∂θx = ∂g_θx/∂w = k_c n_y R_c, the rolling
+    constraint of a held contact, which the decoupled factor keeps (banded.decoupled_order; the
+    v-θx part, ∝ n_z, is left out: a pipe lying on the low side has n_z ≈ 0). The bit: cutting stiffness n_b ζ ε a (and the
     wear-flat ramp while it builds), its stick spring while stuck. The drive's PI loop. All scaled
     by (1+α) and with velocity terms through ∂v₁/∂q₁ = c₁ [1/s]. The modified Newton iteration
     only needs this close; the factor is renewed when steps stall.
     """
     for i in range(out.size):
         out[i] = 0.0
+    for i in range(roll_coupling.size):
+        roll_coupling[i] = 0.0
     scale = 1.0 + alpha
     clearance, arms, normal, stuck = string.clearance, string.contact_radius, state.normal, state.wall_stuck
     k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
@@ -596,6 +602,7 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out):
             out[o + TX] += scale * circumferential * arms[i] ** 2
             out[o + V] += scale * circumferential * nz * nz  # the slip along t = (-n_z, n_y) moves the pipe too
             out[o + W] += scale * circumferential * ny * ny
+            roll_coupling[i] = scale * circumferential * ny * arms[i]
     bit_p, rock, bit = params.bit, params.rock, state.bit
     u_dof = string.bit_dof
     if bit_p.law == BIT_RGD:
@@ -685,7 +692,7 @@ def add_contact_point_blocks(string, coefficients, position, matrix):
     """matrix += Σ_p coefficient × N Nᵀ of every contact point (:func:`contact_point_coefficients`).
 
     The blocks stay inside one element and one DOF kind, so they fit both the node-major band
-    (half-bandwidth 11) and the decoupled one (3); ``position`` maps a node-major DOF to its
+    (half-bandwidth 11) and the decoupled one (4); ``position`` maps a node-major DOF to its
     column (the identity for node-major storage).
     """
     bending = np.empty(4)

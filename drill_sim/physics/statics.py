@@ -199,7 +199,8 @@ class _Scratch:
         state = self.trial._replace(wall_stuck=np.zeros_like(self.trial.wall_stuck))
         torque_mode = self.cmd.copy()
         torque_mode[pb.C_MODE] = pb.MODE_TORQUE
-        kern.tangent_diagonal(q, 1.0, 0.0, 0.0, self.string, self.params, torque_mode, state, diagonal)
+        no_roll = np.zeros(self.model.n_nodes)  # no friction at rest, so no rolling coupling
+        kern.tangent_diagonal(q, 1.0, 0.0, 0.0, self.string, self.params, torque_mode, state, diagonal, no_roll)
         bit_u = self.string.bit_dof
         diagonal[bit_u] = 0.0
         diagonal[bit_u + TX] = 0.0

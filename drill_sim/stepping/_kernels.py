@@ -18,7 +18,7 @@ from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factori
 from drill_sim.physics._kernels import (add_contact_point_blocks, add_contact_point_product, contact_point_coefficients,
                                        nonlinear_force, surface_at, surface_push, tangent_diagonal)
 from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
-from drill_sim.physics.dofs import TX
+from drill_sim.physics.dofs import N_DOF, TX, W
 
 
 
@@ -47,11 +47,13 @@ class LinearMatrices(NamedTuple):
 class Factor(NamedTuple):
     """The effective matrix S = c₀M + (1+α)(K + c₁C) + T and its Cholesky factor.
 
-    T, the nonlinear tangent, is a diagonal at the nodes plus the contact points' element blocks.
+    T, the nonlinear tangent, is a diagonal at the nodes, a (w, θx) entry per node and the
+    contact points' element blocks.
     """
 
     rows: np.ndarray  # factor of S in the decoupled order, row layout (linalg._kernels)
     diagonal: np.ndarray  # T's diagonal at the nodes, node-major
+    roll_coupling: np.ndarray  # T's (w, θx) entry of each node (physics._kernels.tangent_diagonal)
     point_tangent: np.ndarray  # T's contact point blocks (physics._kernels.contact_point_coefficients)
     base: np.ndarray  # c₀M + (1+α)(K + c₁C) in decoupled lower band storage (no tangent)
     stiffness_damping: tuple  # K + c₁C as node blocks
@@ -153,7 +155,17 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             total[i] += dq
             linear[i] -= diagonal[i] * dq
         add_contact_point_product(string, factor.point_tangent, residual, 1.0, linear)  # - T_points Δ, Δ = -residual
+        add_roll_coupling_product(factor.roll_coupling, residual, linear)
     return max_iter + 1, relative, renewed
+
+
+@kernel
+def add_roll_coupling_product(roll_coupling, x, out):
+    """out += C x, C the (w, θx) entries of each node (symmetric)."""
+    for i in range(roll_coupling.size):
+        o = N_DOF * i
+        out[o + W] += roll_coupling[i] * x[o + TX]
+        out[o + TX] += roll_coupling[i] * x[o + W]
 
 
 @kernel
@@ -163,8 +175,12 @@ def renew_factor(scheme, factor, string, params, cmd, state):
     The tangent is the diagonal at the nodes (:func:`tangent_diagonal`) and the element blocks
     of the contact points inside elements (:func:`contact_point_coefficients`).
     """
-    tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal)
+    tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal,
+                     factor.roll_coupling)
     matrix = with_diagonal(factor.base, factor.position, factor.diagonal)
+    position = factor.position
+    for i in range(factor.roll_coupling.size):  # lower band: row w, column θx, one apart
+        matrix[position[N_DOF * i + W] - position[N_DOF * i + TX], position[N_DOF * i + TX]] += factor.roll_coupling[i]
     contact_point_coefficients(state.q, scheme.dt, scheme.c1, scheme.alpha, string, state, factor.point_tangent)
     add_contact_point_blocks(string, factor.point_tangent, factor.position, matrix)
     return factorise_pinned(matrix, factor.fixed_decoupled, factor.rows)

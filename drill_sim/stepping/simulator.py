@@ -38,7 +38,7 @@ from drill_sim.stepping import _kernels as kern
 from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
-RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate first (cheap at bandwidth 3)
+RENEW_AT = 3  # a step's 3rd iteration renews the factor from its iterate first (measured best of 2-5)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
 MAX_BATCH_STEPS = 1 << 20
@@ -68,6 +68,7 @@ class _Level:
     rows: np.ndarray | None = None  # the current factor (row layout), None until first factorised
     diagonal: np.ndarray | None = None  # the tangent diagonal inside it
     point_tangent: np.ndarray | None = None  # the contact points' tangent blocks inside it
+    roll_coupling: np.ndarray | None = None  # the nodes' (w, θx) tangent entries inside it
 
 
 @dataclass
@@ -249,22 +250,23 @@ class Simulator:
         return self._levels[depth]
 
     def _factor(self, level: _Level) -> kern.Factor:
-        assert level.rows is not None and level.diagonal is not None and level.point_tangent is not None, \
-            "factorised on first use"
-        return kern.Factor(level.rows, level.diagonal, level.point_tangent, level.base_matrix, level.stiffness_damping,
-                           self._position, self._fixed_decoupled)
+        assert level.rows is not None and level.diagonal is not None and level.roll_coupling is not None \
+            and level.point_tangent is not None, "factorised on first use"
+        return kern.Factor(level.rows, level.diagonal, level.roll_coupling, level.point_tangent, level.base_matrix,
+                           level.stiffness_damping, self._position, self._fixed_decoupled)
 
     @staticmethod
-    def _factor_copy(level: _Level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        assert level.rows is not None and level.diagonal is not None and level.point_tangent is not None, \
-            "factorised on first use"
-        return level.rows.copy(), level.diagonal.copy(), level.point_tangent.copy()
+    def _factor_copy(level: _Level) -> tuple[np.ndarray, ...]:
+        assert level.rows is not None and level.diagonal is not None and level.roll_coupling is not None \
+            and level.point_tangent is not None, "factorised on first use"
+        return level.rows.copy(), level.diagonal.copy(), level.roll_coupling.copy(), level.point_tangent.copy()
 
     def _factorise(self, level: _Level, state: pb.StepState, commands: np.ndarray) -> None:
         """Factor the effective matrix of ``level`` with the tangent of ``state``."""
         n = self.model.n_dof
         level.rows = np.empty((n, level.base_matrix.shape[0]))
         level.diagonal = np.zeros(n)
+        level.roll_coupling = np.zeros(self.model.n_nodes)
         level.point_tangent = np.zeros((self.string.point_element.size, physics_kernels.N_POINT_TANGENT))
         if not kern.renew_factor(level.scheme, self._factor(level), self.string, self.params, commands, state):
             level.rows = None  # the next step factorises again
@@ -378,7 +380,7 @@ class Simulator:
         self.state = self._initial.copy()
         del self._levels[1:]
         level = self._levels[0]
-        level.rows, level.diagonal, level.point_tangent = (f.copy() for f in self._initial_factor)
+        level.rows, level.diagonal, level.roll_coupling, level.point_tangent = (f.copy() for f in self._initial_factor)
 
     # ------------------------------------------------------------------ stepping
 
@@ -401,8 +403,9 @@ class Simulator:
         if level.rows is None:
             self._factorise(level, s.kernel_state, s.commands)
         hook = kern.apply_hook_rate_limit(level.scheme, self.params, s.commands, s.kernel_state)
-        iterations, residual = self._attempt(level, FAST_ITERATIONS)
-        if iterations > FAST_ITERATIONS:
+        first_try = self._first_try_iterations()
+        iterations, residual = self._attempt(level, first_try)
+        if iterations > first_try:
             self._factorise(level, self._trial, s.commands)
             s.refactorisations += 1
             iterations, residual = self._attempt(level, self.config.solver.max_iterations)
@@ -425,6 +428,11 @@ class Simulator:
             self.state = snapshot
             raise
         self.state.substeps += 2
+
+    def _first_try_iterations(self) -> int:
+        """Iterations a step gets before it is retried with a fresh factor: never more than
+        ``solver.max_iterations`` allows in all."""
+        return min(FAST_ITERATIONS, self.config.solver.max_iterations)
 
     def _attempt(self, level: _Level, max_iter: int) -> tuple[int, float]:
         s = self.state
@@ -473,7 +481,7 @@ class Simulator:
         if level.rows is None:
             self._factorise(level, s.kernel_state, s.commands)
         self._counters[:] = 0
-        done = kern.advance_steps(count, FAST_ITERATIONS, level.scheme, self._factor(level), self.matrices,
+        done = kern.advance_steps(count, self._first_try_iterations(), level.scheme, self._factor(level), self.matrices,
                                   self.string, self.params, s.commands, s.kernel_state, s.surface, self._trial,
                                   self._work, self._counters)
         s.refactorisations += int(self._counters[0])

@@ -19,7 +19,7 @@ def random_spd_band(n: int, bw: int, seed: int = 1) -> np.ndarray:
     return ab
 
 
-@pytest.mark.parametrize("bw", [3, 11])
+@pytest.mark.parametrize("bw", [3, 4, 11])
 def test_band_cholesky_and_solve_match_lapack(bw: int) -> None:
     ab = random_spd_band(200, bw)
     rows = np.empty((200, bw + 1))
@@ -51,10 +51,11 @@ def test_node_blocks_refuse_a_matrix_outside_the_pattern() -> None:
         banded.to_blocks(ab)
 
 
-def test_cholesky_refuses_an_indefinite_matrix() -> None:
-    ab = random_spd_band(20, 3)
+@pytest.mark.parametrize("bw", [3, 4])
+def test_cholesky_refuses_an_indefinite_matrix(bw: int) -> None:
+    ab = random_spd_band(20, bw)
     ab[0, 7] = -50.0
-    assert not kern.band_cholesky(ab, np.empty((20, 4)))
+    assert not kern.band_cholesky(ab, np.empty((20, bw + 1)))
 
 
 def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_solve() -> None:
@@ -64,6 +65,10 @@ def test_decoupled_solve_of_the_effective_matrix_equals_the_dense_node_major_sol
     m = sim.model
     dense = banded.to_dense(level.scheme.c0 * m.mass + (1 + sim.alpha) * (m.stiffness + level.scheme.c1 * m.damping))
     dense[np.diag_indices_from(dense)] += level.diagonal
+    w, tx = np.arange(m.n_nodes) * 6 + 2, np.arange(m.n_nodes) * 6 + 3
+    assert np.count_nonzero(level.roll_coupling) > 0  # the string starts held by the wall
+    dense[w, tx] += level.roll_coupling
+    dense[tx, w] += level.roll_coupling
     free = ~m.fixed
     rhs = np.random.default_rng(4).normal(size=m.n_dof) * free
     x = rhs.copy()
@@ -91,3 +96,15 @@ def test_decoupling_refuses_a_matrix_that_couples_dof_kinds() -> None:
     ab[1, 0] = 0.5  # couples u and v of node 0
     with pytest.raises(ValueError, match="couples"):
         banded.to_decoupled(ab, banded.decoupled_order(2))
+
+
+def test_interleaved_decoupled_cholesky_equals_the_plain_band_cholesky_to_the_bit() -> None:
+    sim = Simulator(config.load(None, ["sections.0.length=100"]))
+    level = sim._level(0)
+    matrix = level.base_matrix.copy()
+    matrix[0] += np.random.default_rng(6).uniform(0.0, 1e6, matrix.shape[1])
+    plain, interleaved = np.empty((matrix.shape[1], 5)), np.empty((matrix.shape[1], 5))
+    assert kern.band_cholesky(matrix, plain) and kern.decoupled_cholesky(matrix, interleaved)
+    np.testing.assert_array_equal(interleaved, plain)
+    matrix[0, sim._position[6 * 4 + 2]] = -1.0  # a w on the diagonal made negative: not SPD
+    assert not kern.decoupled_cholesky(matrix, interleaved)

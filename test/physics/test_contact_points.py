@@ -84,7 +84,8 @@ def test_point_tangent_is_the_derivative_of_the_wall_force() -> None:
     g0, state = force(q)
     assert model.contact_element.size > 0 and np.count_nonzero(state.normal[model.n_nodes:]) > 0
     band, diagonal = banded.empty_band(model.n_dof), np.zeros(model.n_dof)
-    kern.tangent_diagonal(q, 1.0, 0.0, 0.0, string, params, pb.new_commands(), state, diagonal)
+    kern.tangent_diagonal(q, 1.0, 0.0, 0.0, string, params, pb.new_commands(), state, diagonal,
+                          np.zeros(model.n_nodes))
     band[0] += diagonal
     kern.contact_point_tangent(q, 1.0, 0.0, 0.0, string, state, np.arange(model.n_dof), band)
     tangent = banded.to_dense(band)
@@ -103,7 +104,7 @@ def test_point_tangent_is_the_derivative_of_the_wall_force() -> None:
 
 
 def test_the_point_tangent_fits_the_decoupled_band() -> None:
-    """Its blocks stay inside one element and one DOF kind: within the decoupled half-bandwidth 3."""
+    """Its blocks stay inside one element and one DOF kind: within the decoupled half-bandwidth 4."""
     model, string, params, q = _pressed_string(np.random.default_rng(3), friction=True)
     committed, trial = pb.new_step_state(model), pb.new_step_state(model)
     committed.q[:] = q
@@ -116,7 +117,8 @@ def test_the_point_tangent_fits_the_decoupled_band() -> None:
     kern.contact_point_tangent(q, 1.0, 0.0, 0.0, string, trial, np.arange(model.n_dof), node_major)
     assert np.abs(banded.to_decoupled(node_major, position) - decoupled).max() == 0.0
     n = model.n_nodes
-    assert np.abs(decoupled[:, :n]).max() > 0 and np.abs(decoupled[:, n : 2 * n]).max() > 0  # stick on u and θx
+    theta_x = position[TX::N_DOF]
+    assert np.abs(decoupled[:, :n]).max() > 0 and np.abs(decoupled[0, theta_x]).max() > 0  # stick on u and θx
 
 
 def test_the_point_product_is_the_point_blocks_times_a_vector() -> None:
@@ -228,8 +230,8 @@ def test_a_sliding_contact_carries_the_stribeck_friction_of_its_slip_speed(strib
 def test_the_friction_tangent_is_the_derivative_of_the_wall_force(stuck: bool) -> None:
     """tangent_diagonal's friction part against central differences of wall_forces at one node, 1e-6.
 
-    Stuck: the stick spring k_t on u, k_t R_c² on θx, and along the hoop direction t on the
-    lateral DOFs. Sliding steadily round the hole at ω (slip R_c ω Δt this step, friction μ_k F_n
+    Stuck: the stick spring k_t on u, k_t R_c² on θx, along the hoop direction t on the lateral
+    DOFs, and k_t n_y R_c between w and θx (the rolling coupling the decoupled factor keeps). Sliding steadily round the hole at ω (slip R_c ω Δt this step, friction μ_k F_n
     against it): the radial return's (μ_k F_n/|f|) k_t across the slip, on u, and nothing along it.
     The ratio's |f| = μ_k F_n + (k_t Δt + c_t) R_c ω is exact for this steady slip.
     """
@@ -257,8 +259,8 @@ def test_the_friction_tangent_is_the_derivative_of_the_wall_force(stuck: bool) -
     g, state = force(q)
     assert bool(state.wall_stuck[node]) is stuck
     state.v[:] = v  # the iterate's velocity, as a step's trial has it
-    tangent = np.zeros(model.n_dof)
-    kern.tangent_diagonal(q, dt, 0.0, 0.0, string, params, pb.new_commands(), state, tangent)
+    tangent, roll = np.zeros(model.n_dof), np.zeros(model.n_nodes)
+    kern.tangent_diagonal(q, dt, 0.0, 0.0, string, params, pb.new_commands(), state, tangent, roll)
     for dof in (o + U, o + TX, o + W):
         h = 1e-9
         up, down = q.copy(), q.copy()
@@ -266,8 +268,14 @@ def test_the_friction_tangent_is_the_derivative_of_the_wall_force(stuck: bool) -
         down[dof] -= h
         numeric = (force(up)[0][dof] - force(down)[0][dof]) / (2 * h)
         assert tangent[dof] == pytest.approx(numeric, rel=1e-6, abs=1e-6 * abs(tangent[o + U])), dof - o
+    up, down = q.copy(), q.copy()
+    up[o + W] += 1e-9
+    down[o + W] -= 1e-9
+    numeric_roll = (force(up)[0][o + TX] - force(down)[0][o + TX]) / 2e-9  # ∂g_θx/∂w: the rolling coupling
+    assert roll[node] == pytest.approx(numeric_roll, rel=1e-6, abs=1e-6 * abs(tangent[o + U]))
     k_t, arm = string.stick_stiffness[node], string.contact_radius[node]
     if stuck:
+        assert roll[node] == pytest.approx(-k_t * arm, rel=1e-12)  # k_t n_y R_c, n_y = -1
         assert tangent[o + U] == pytest.approx(k_t, rel=1e-12)
         assert tangent[o + TX] == pytest.approx(k_t * arm**2, rel=1e-12)
     else:
