@@ -1,7 +1,8 @@
 """Compile (or load from numba's cache) every simulator kernel before anything is timed.
 
 numba compiles a kernel on its first call and keeps the machine code in its cache (beside the
-installed package, or in ``$NUMBA_CACHE_DIR``): after a fresh install the first simulator
+installed package, or under ``$NUMBA_CACHE_DIR``: :data:`drill_sim._jit.CACHE_DIR`, keyed on
+the kernels' sources): after a fresh install the first simulator
 step waits some 30 s for the compiler; a later process only loads the code. :func:`warm_up`
 makes that happen at a chosen moment, on a tiny rig that reaches every kernel the simulator
 calls (the statics, a factorisation, a single step with its hook-load rate limit and commit,
