@@ -33,7 +33,7 @@ class Scheme(NamedTuple):
     c1: float  # γ / (β Δt) [1/s]
     tolerance: float  # Newton convergence: max |residual| / force_scale
     force_scale: float  # reference force of the residual norm [N]
-    renew_at: int  # the iteration of a step that first renews the factor from the iterate's tangent
+    renew_at: int  # the iteration of a step that renews the factor from the iterate's tangent (0: never)
 
 
 class LinearMatrices(NamedTuple):
@@ -248,8 +248,8 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
     The common case of :meth:`Simulator.advance` without a Python round trip per step; the factor
     renewals inside steps (:func:`hht_step`) are counted in ``counters[0]``. Returns the number of
     steps committed; the caller takes a stalled step through the slow path (refactorisation, then
-    step halving). If a renewed matrix is not positive definite, ``counters[1]`` is set and the
-    batch ends before that step. ``counters[2]`` adds up the Newton iterations of the committed
+    step halving). If a matrix renewed from an iterate is not positive definite, ``counters[1]``
+    is set and the batch ends before that step (the factor is then unusable until renewed). ``counters[2]`` adds up the Newton iterations of the committed
     steps.
     """
     for k in range(n_steps):

@@ -408,7 +408,9 @@ class Simulator:
         if iterations > first_try:
             self._factorise(level, self._trial, s.commands)
             s.refactorisations += 1
-            iterations, residual = self._attempt(level, self.config.solver.max_iterations)
+            # plain modified Newton on that factor: renewing from iterates that already failed
+            # can lock a non-smooth step into a cycle (a lab run stalled at 6e-5 after halvings)
+            iterations, residual = self._attempt(level, self.config.solver.max_iterations, renew=False)
         if iterations <= self.config.solver.max_iterations:
             kern.commit_step(self.string, self.params, s.kernel_state, s.surface, self._trial)
             s.newton_iterations += iterations
@@ -434,14 +436,18 @@ class Simulator:
         ``solver.max_iterations`` allows in all."""
         return min(FAST_ITERATIONS, self.config.solver.max_iterations)
 
-    def _attempt(self, level: _Level, max_iter: int) -> tuple[int, float]:
+    def _attempt(self, level: _Level, max_iter: int, renew: bool = True) -> tuple[int, float]:
+        """One try at the step on ``level``'s factor; ``renew``: the factor may be renewed inside it
+        (Scheme.renew_at). A renewed matrix that is not positive definite ends the try unconverged."""
         s = self.state
-        iterations, residual, renewed = kern.hht_step(level.scheme, max_iter, self._factor(level), self.matrices,
+        scheme = level.scheme if renew else level.scheme._replace(renew_at=0)
+        iterations, residual, renewed = kern.hht_step(scheme, max_iter, self._factor(level), self.matrices,
                                                       self.string, self.params, s.commands, s.kernel_state, s.surface,
                                                       self._trial, self._work)
         if renewed < 0:
             level.rows = None
-            raise self._failure(0, math.nan, self._trial.axial_force)
+            self._factorise(level, s.kernel_state, s.commands)  # back to a usable factor
+            return max_iter + 1, math.inf
         s.refactorisations += renewed
         return iterations, residual
 
@@ -486,11 +492,8 @@ class Simulator:
                                   self._work, self._counters)
         s.refactorisations += int(self._counters[0])
         s.newton_iterations += int(self._counters[2])
-        if self._counters[1]:
-            s.steps += done
-            s.time = s.steps * self.dt
-            level.rows = None
-            raise self._failure(0, math.nan, s.axial_force)
+        if self._counters[1]:  # a factor renewed from an iterate was not SPD: the slow path takes that step
+            self._factorise(level, s.kernel_state, s.commands)
         return done
 
     # ------------------------------------------------------------------ outputs

@@ -32,10 +32,10 @@ def test_a_step_that_fails_even_halved_leaves_the_last_good_state(monkeypatch) -
     attempt = sim._attempt
     calls = []
 
-    def attempt_failing_late(level, max_iter):  # the first half step converges, everything after fails
+    def attempt_failing_late(level, max_iter, renew=True):  # the first half step converges, everything after fails
         calls.append(level.scheme.dt)
         if len(calls) <= 3:
-            return (max_iter + 1, 1.0) if len(calls) < 3 else attempt(level, max_iter)
+            return (max_iter + 1, 1.0) if len(calls) < 3 else attempt(level, max_iter, renew)
         return max_iter + 1, 1.0
 
     monkeypatch.setattr(sim, "_attempt", attempt_failing_late)
