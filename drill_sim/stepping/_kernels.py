@@ -78,8 +78,9 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     Solves M a₁ + (1+α) g(q₁, v₁) - α g₀ = 0 for a₁, with Newmark's q₁ = q + Δt v + Δt²((½-β)a + βa₁)
     and v₁ = v + Δt((1-γ)a + γa₁). Returns (iterations, relative residual, renewed); iterations >
     max_iter means not converged and the caller refactorises. An iterate that reaches iteration
-    ``scheme.renew_at`` renews the factor from its own tangent (:func:`renew_factor`) and goes on
-    with it: a contact that stuck or broke loose in this step changes the tangent, and waiting for
+    ``scheme.renew_at`` with a smaller residual than the one before renews the factor from its own
+    tangent (:func:`renew_factor`) and goes on with it (an iterate moving away is no place to take
+    a tangent: on the lab rig near its buckling load such renewals ended runs): a contact that stuck or broke loose in this step changes the tangent, and waiting for
     the step to fail or end costs more iterations than the factor (measured: with the Stribeck wall,
     2000 of 15 000 steps failed 8 iterations when the factor was renewed only after a step).
     ``renewed`` is 1 then, -1 if the renewed matrix was not positive definite (the factor is then
@@ -113,6 +114,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
         linear[i] *= scale
     block_matvec_add(matrices.mass[0], matrices.mass[1], a1, 1.0, linear)
     relative = 0.0
+    previous = math.inf
     renewed = 0
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, dt, string, params, cmd, state, surface, trial)
@@ -137,10 +139,11 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             for i in range(n):
                 g1[i] = 0.0 if fixed[i] else g1[i] + predictor[i]
             return it, relative, renewed
-        if it == scheme.renew_at:
+        if it == scheme.renew_at and relative < previous:  # only from an iterate the factor is approaching
             if not renew_factor(scheme, factor, string, params, cmd, trial):
                 return max_iter + 1, math.inf, -1
             renewed = 1
+        previous = relative
         for i in range(n):
             linear[i] -= residual[i]  # S_lin Δ = -R - T Δ, first part
         decoupled_solve(rows, position, residual, solve_work)

@@ -65,9 +65,14 @@ class RealtimeClock:
 
     def finished(self, first: int, last: int, now: float) -> None:
         """Steps ``first+1 .. last`` were completed at wall time ``now``; count the late ones."""
-        # step k is late if now - (wall_start + (k - start_step)·dt) > late_after
-        late_below = self.start_step + (now - self.wall_start - self.late_after) / self.dt
-        self.late_steps += max(0, min(last, math.ceil(late_below) - 1) - first)
+        # step k is late if now - deadline(k) > late_after; deadlines rise with k, so the late steps
+        # are first+1 .. m. The division gives m to within rounding; the definition settles the edge.
+        m = min(last, math.ceil(self.start_step + (now - self.wall_start - self.late_after) / self.dt) - 1)
+        while m < last and now - self.deadline(m + 1) > self.late_after:
+            m += 1
+        while m > first and not now - self.deadline(m) > self.late_after:
+            m -= 1
+        self.late_steps += max(0, m - first)
 
 
 class PacedRig(Protocol):
