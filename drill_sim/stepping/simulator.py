@@ -406,7 +406,7 @@ class Simulator:
         first_try = self._first_try_iterations()
         iterations, residual = self._attempt(level, first_try)
         if iterations > first_try:
-            self._factorise(level, s.kernel_state, s.commands)
+            self._factorise(level, self._trial, s.commands)
             s.refactorisations += 1
             # plain modified Newton on that factor: renewing from iterates that already failed
             # can lock a non-smooth step into a cycle (a lab run stalled at 6e-5 after halvings)
