@@ -38,7 +38,7 @@ from drill_sim.stepping import _kernels as kern
 from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
-RENEW_AT = 3  # a step's 3rd iteration renews the factor from its iterate first (measured best of 2-5)
+RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate (3 was 5-15 % faster but failed lab runs near buckling)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
 MAX_BATCH_STEPS = 1 << 20
