@@ -65,35 +65,21 @@ def band_cholesky(ab, out):
 
 @kernel
 def _cholesky_bandwidth_4(ab, out):
-    """:func:`band_cholesky` for half-bandwidth 4, the row's four neighbours kept in registers.
-
-    Row i of L: l_k = (A[i, j] - Σ_{m<k} l_m L[j, i-4+m]) / L[j, j], j = i-4+k, k = 0..3, then
-    L_ii = sqrt(A_ii - Σ l_k²); the row layout keeps 1/L_ii, so no division is repeated.
-    """
-    n = ab.shape[1]
-    for i in range(n):
-        l0 = l1 = l2 = l3 = 0.0
-        if i >= 4:
-            l0 = ab[4, i - 4] * out[i - 4, 4]
-        if i >= 3:
-            r = out[i - 3]
-            l1 = (ab[3, i - 3] - l0 * r[3]) * r[4]
-        if i >= 2:
-            r = out[i - 2]
-            l2 = (ab[2, i - 2] - l0 * r[2] - l1 * r[3]) * r[4]
-        if i >= 1:
-            r = out[i - 1]
-            l3 = (ab[1, i - 1] - l0 * r[1] - l1 * r[2] - l2 * r[3]) * r[4]
-        d = ab[0, i] - l0 * l0 - l1 * l1 - l2 * l2 - l3 * l3
-        if not d > 0.0:
+    """:func:`band_cholesky` for half-bandwidth 4, row by row with :func:`_cholesky_row_4`."""
+    for i in range(ab.shape[1]):
+        if not _cholesky_row_4(ab, out, i, 0):
             return False
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = l0, l1, l2, l3, 1.0 / math.sqrt(d)
     return True
 
 
 @inline_kernel
 def _cholesky_row_4(ab, out, i, start):
-    """Row i of :func:`_cholesky_bandwidth_4` in a chain that begins at row ``start``. False if not SPD."""
+    """Row i of a half-bandwidth-4 Cholesky factor, its chain beginning at row ``start``. False if not SPD.
+
+    l_k = (A[i, j] - Σ_{m<k} l_m L[j, i-4+m]) / L[j, j], j = i-4+k ≥ start, k = 0..3, then
+    L_ii = sqrt(A_ii - Σ l_k²), the row's four neighbours kept in registers; the row layout keeps
+    1/L_ii, so no division is repeated.
+    """
     l0 = l1 = l2 = l3 = 0.0
     if i - 4 >= start:
         l0 = ab[4, i - 4] * out[i - 4, 4]

@@ -573,8 +573,8 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out, roll_cou
     on the point's circumferential slip c = t·(v, w) + R_c θx, t = (-n_z, n_y): its diagonal, and
     in ``roll_coupling[node]`` its off-diagonal ∂g_w/∂θx = ∂g_θx/∂w = k_c n_y R_c, the rolling
     constraint of a held contact, which the decoupled factor keeps (banded.decoupled_order; the
-    v-θx part, ∝ n_z, is left out: a pipe lying on the low side has n_z ≈ 0). The bit: cutting stiffness n_b ζ ε a (and the
-    wear-flat ramp while it builds), its stick spring while stuck. The drive's PI loop. All scaled
+    v-θx part, ∝ n_z, is left out: a pipe lying on the low side has n_z ≈ 0). The bit: cutting
+    stiffness n_b ζ ε a (and the wear-flat ramp while it builds), its stick spring while stuck. The drive's PI loop. All scaled
     by (1+α) and with velocity terms through ∂v₁/∂q₁ = c₁ [1/s]. The modified Newton iteration
     only needs this close; the factor is renewed when steps stall.
     """
@@ -596,8 +596,8 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out, roll_cou
             out[o + V] += scale * (normal_stiffness * ny * ny + hoop * nz * nz)
             out[o + W] += scale * (normal_stiffness * nz * nz + hoop * ny * ny)
             rate_c = -nz * state.v[o + V] + ny * state.v[o + W] + arms[i] * state.v[o + TX]
-            circumferential, axial = friction_stiffness(k_stick[i], c_stick[i], stuck[i], friction[i, 0], friction[i, 1],
-                                                        rate_c, state.v[o + U], dt, c1)
+            circumferential, axial = friction_stiffness(k_stick[i], c_stick[i], stuck[i], friction[i, 0],
+                                                        friction[i, 1], rate_c, state.v[o + U], dt, c1)
             out[o + U] += scale * axial
             out[o + TX] += scale * circumferential * arms[i] ** 2
             out[o + V] += scale * circumferential * nz * nz  # the slip along t = (-n_z, n_y) moves the pipe too

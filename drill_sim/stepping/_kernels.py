@@ -77,17 +77,22 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
 
     Solves M a₁ + (1+α) g(q₁, v₁) - α g₀ = 0 for a₁, with Newmark's q₁ = q + Δt v + Δt²((½-β)a + βa₁)
     and v₁ = v + Δt((1-γ)a + γa₁). Returns (iterations, relative residual, renewed); iterations >
-    max_iter means not converged and the caller refactorises. An iterate that reaches iteration
-    ``scheme.renew_at`` with a smaller residual than the one before renews the factor from its own
-    tangent (:func:`renew_factor`) and goes on with it (an iterate moving away is no place to take
-    a tangent: on the lab rig near its buckling load such renewals ended runs): a contact that stuck or broke loose in this step changes the tangent, and waiting for
-    the step to fail or end costs more iterations than the factor (measured: with the Stribeck wall,
-    2000 of 15 000 steps failed 8 iterations when the factor was renewed only after a step).
-    ``renewed`` is 1 then, -1 if the renewed matrix was not positive definite (the factor is then
-    unusable), else 0. ``state`` is not modified; the trial goes to ``trial``. The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products
-    once per step and then updated without products: a correction Δ changes it by S_lin Δ, and
-    S Δ = -R by construction, so S_lin Δ = -R - T Δ with T the tangent in S (its diagonal and the
-    contact points' blocks).
+    max_iter means not converged and the caller refactorises. ``state`` is not modified; the trial
+    goes to ``trial``.
+
+    An iterate that reaches iteration ``scheme.renew_at`` with a smaller residual than the one
+    before renews the factor from its own tangent (:func:`renew_factor`) and goes on with it: a
+    contact that stuck or broke loose in this step changes the tangent, and waiting for the step
+    to fail or end costs more iterations than the factor (measured: with the Stribeck wall, 2000
+    of 15 000 steps failed 8 iterations when the factor was renewed only after a step). An
+    iterate moving away is no place to take a tangent (on the lab rig near its buckling load
+    such renewals ended runs). ``renewed`` is 1 then, -1 if the renewed matrix was not positive
+    definite (the factor is then unusable), else 0.
+
+    The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products once per
+    step and then updated without products: a correction Δ changes it by S_lin Δ, and S Δ = -R
+    by construction, so S_lin Δ = -R - T Δ with T the tangent in S (its diagonal, the nodes'
+    (w, θx) entries and the contact points' blocks).
     """
     q, v, a, fixed = state.q, state.v, state.a, string.fixed
     q1, v1, a1, g1 = trial.q, trial.v, trial.a, trial.g
@@ -175,8 +180,9 @@ def add_roll_coupling_product(roll_coupling, x, out):
 def renew_factor(scheme, factor, string, params, cmd, state):
     """factor ← Cholesky of S with the nonlinear tangent of ``state``. False if S is not SPD.
 
-    The tangent is the diagonal at the nodes (:func:`tangent_diagonal`) and the element blocks
-    of the contact points inside elements (:func:`contact_point_coefficients`).
+    The tangent is the diagonal and the (w, θx) rolling coupling at the nodes
+    (:func:`tangent_diagonal`) and the element blocks of the contact points inside elements
+    (:func:`contact_point_coefficients`).
     """
     tangent_diagonal(state.q, scheme.dt, scheme.c1, scheme.alpha, string, params, cmd, state, factor.diagonal,
                      factor.roll_coupling)
@@ -252,13 +258,13 @@ def advance_steps(n_steps, max_iter, scheme, factor, matrices, string, params, c
     renewals inside steps (:func:`hht_step`) are counted in ``counters[0]``. Returns the number of
     steps committed; the caller takes a stalled step through the slow path (refactorisation, then
     step halving). If a matrix renewed from an iterate is not positive definite, ``counters[1]``
-    is set and the batch ends before that step (the factor is then unusable until renewed). ``counters[2]`` adds up the Newton iterations of the committed
-    steps.
+    is set and the batch ends before that step (the factor is unusable until renewed).
+    ``counters[2]`` adds up the Newton iterations of the committed steps.
     """
     for k in range(n_steps):
         hook = apply_hook_rate_limit(scheme, params, cmd, state)
-        iterations, _, renewed = hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface, trial,
-                                          work)
+        iterations, _, renewed = hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, surface,
+                                          trial, work)
         if renewed < 0:
             cmd[C_HOOK] = hook
             counters[1] = 1

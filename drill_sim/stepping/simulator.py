@@ -38,7 +38,7 @@ from drill_sim.stepping import _kernels as kern
 from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
-RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate (3 was 5-15 % faster but failed lab runs near buckling)
+RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate (3: 5-15 % faster, failed lab runs)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
 MAX_BATCH_STEPS = 1 << 20
@@ -445,7 +445,6 @@ class Simulator:
                                                       self.string, self.params, s.commands, s.kernel_state, s.surface,
                                                       self._trial, self._work)
         if renewed < 0:
-            level.rows = None
             self._factorise(level, s.kernel_state, s.commands)  # back to a usable factor
             return max_iter + 1, math.inf
         s.refactorisations += renewed
