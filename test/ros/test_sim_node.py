@@ -193,9 +193,9 @@ def test_every_output_topic_reaches_an_rclpy_subscriber_as_its_own_type(start_no
     _answer(ctl, "top_drive/speed_cmd", 6.0)
     _step(ctl, 20)
     ctl.spin_until(lambda: all(len(ctl.received[n]) >= 21 for n in subscribed), 10, "21 samples on every topic")
-    state = ctl.received[STATE][-1]
     wrench, lateral = ctl.received["bit/wrench"][-1], ctl.received["lateral/state"][-1]
-    assert (wrench.header.stamp.sec, wrench.header.stamp.nanosec) == (state.header.stamp.sec, state.header.stamp.nanosec)
+    # the latched state topic may already hold a later sample: compare with the state of the wrench's stamp
+    state = next(s for s in reversed(ctl.received[STATE]) if s.header.stamp == wrench.header.stamp)
     assert wrench.header.frame_id == "bit" and state.header.frame_id == ""
     assert (wrench.wrench.force.z, wrench.wrench.torque.z) == (state.wob, state.tob)
     assert (wrench.wrench.force.x, wrench.wrench.torque.y) == (0.0, 0.0)
