@@ -82,9 +82,9 @@ setup(
         "ros-builtin-interfaces",
     ],
     extras_require={
-        # hypothesis: hostile inputs; colcon: test_colcon_build; ruff, mypy: scripts/test.sh;
-        # websockets: test/foxglove_client.py, a real client of the live server
-        "test": ["pytest", "hypothesis", "colcon-common-extensions", "ruff", "mypy", "types-PyYAML", "websockets"],
+        # hypothesis: hostile inputs; colcon: test_colcon_build; ruff, mypy, pytest-xdist:
+        # scripts/test.sh; websockets: test/foxglove_client.py, a real client of the live server
+        "test": ["pytest", "pytest-xdist", "hypothesis", "colcon-common-extensions", "ruff", "mypy", "types-PyYAML", "websockets"],
         "export": [],  # kept for old install lines: pyarrow (bag export --parquet) is now a dependency
     },
     zip_safe=False,

@@ -19,7 +19,9 @@ constants a kernel's machine code holds (:data:`KERNEL_SOURCES`): any change to 
 starts a fresh cache. It is ``$NUMBA_CACHE_DIR/drill_sim-<fingerprint>`` when that variable is
 set, else ``__pycache__/numba-<fingerprint>`` inside the package if writable, else
 ``~/.cache/drill_sim/numba-<fingerprint>`` (``$XDG_CACHE_HOME``). Older fingerprints beside a
-new one are removed. Only the kernels decorated here use it: numba's own setting is restored
+new one are removed. Inside it a kernel's file is found by its place in the package, not its
+absolute path (:class:`PackageCacheLocator`), so a copy of the same sources (a colcon install,
+an image) loads the kernels compiled for them. Only the kernels decorated here use it: numba's own setting is restored
 after each decoration, so other numba code in the process caches as it would.
 """
 
@@ -35,6 +37,7 @@ from typing import Any
 
 import numba
 from numba.core import config as numba_config
+from numba.core.caching import UserProvidedCacheLocator
 
 PACKAGE = Path(__file__).resolve().parent
 
@@ -91,6 +94,30 @@ def cache_dir(package: Path = PACKAGE) -> Path:
 
 CACHE_DIR = str(cache_dir())
 
+
+class PackageCacheLocator(UserProvidedCacheLocator):
+    """numba's locator for :data:`CACHE_DIR`, keyed by a kernel file's place in the package.
+
+    numba's own keys the directory by the file's absolute path, so a copy of the package (a
+    colcon or pip install of the same sources, a container image) compiled everything again.
+    Here the path inside the package names the directory (``linalg``, ``stepping``, ...), and
+    the fingerprint in :data:`CACHE_DIR` plus numba's hash of each file's source decide what is
+    valid: a cache built for these sources serves any copy of them.
+    """
+
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        super().__init__(py_func, py_file)
+        place = Path(py_file).resolve().parent.relative_to(PACKAGE).parts
+        self._cache_path = os.path.join(CACHE_DIR, *(place or ("package",)))
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if not Path(py_file).resolve().is_relative_to(PACKAGE):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+_numba_settings: Any = numba_config  # numba's settings, set as module attributes at import (no stubs)
 _OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 
@@ -98,12 +125,18 @@ def _compiled(**extra: Any) -> Callable[[Callable[..., Any]], Any]:
     jit = numba.njit(**_OPTIONS, **extra)
 
     def decorate(function: Callable[..., Any]) -> Any:
-        previous = numba_config.CACHE_DIR  # type: ignore[attr-defined]  # set by numba at import
-        numba_config.CACHE_DIR = CACHE_DIR  # type: ignore[attr-defined]  # read as each kernel is decorated
+        # both settings are read as each kernel is decorated; numba before 0.68 has no locator
+        # setting and keys by the absolute path, which only costs a copy of the package a compilation
+        previous = _numba_settings.CACHE_DIR, getattr(_numba_settings, "CACHE_LOCATOR_CLASSES", None)
+        _numba_settings.CACHE_DIR = CACHE_DIR
+        if previous[1] is not None:
+            _numba_settings.CACHE_LOCATOR_CLASSES = f"{__name__}.{PackageCacheLocator.__name__}"
         try:
             return jit(function)
         finally:
-            numba_config.CACHE_DIR = previous  # type: ignore[attr-defined]
+            _numba_settings.CACHE_DIR = previous[0]
+            if previous[1] is not None:
+                _numba_settings.CACHE_LOCATOR_CLASSES = previous[1]
 
     return decorate
 
@@ -112,4 +145,4 @@ kernel = _compiled()
 # small per-point helpers, inlined into their loops (a call per contact point would cost more than its body)
 inline_kernel = _compiled(inline="always")
 
-__all__ = ["CACHE_DIR", "KERNEL_SOURCES", "cache_dir", "fingerprint", "inline_kernel", "kernel"]
+__all__ = ["CACHE_DIR", "KERNEL_SOURCES", "PackageCacheLocator", "cache_dir", "fingerprint", "inline_kernel", "kernel"]

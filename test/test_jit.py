@@ -6,6 +6,7 @@ another file (the step inlines the wall contact) loaded stale machine code silen
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -68,3 +69,29 @@ def test_the_kernels_cache_in_that_directory_and_numbas_own_setting_is_left_alon
 
     assert _kernels.hht_step.stats.cache_path.startswith(_jit.CACHE_DIR)
     assert numba.config.CACHE_DIR != _jit.CACHE_DIR
+
+
+@pytest.mark.slow
+def test_a_copy_of_the_package_loads_the_kernels_compiled_for_its_sources(tmp_path: Path) -> None:
+    """A colcon or pip install of the same sources must not compile again (PackageCacheLocator)."""
+    import subprocess
+    import sys
+
+    from drill_sim.stepping import _kernels
+
+    probe = ("from drill_sim.stepping import _kernels; from drill_sim import config; "
+             "from drill_sim.stepping.simulator import Simulator; "
+             "Simulator(config.load(None, ['sections.0.length=200'])).advance(0.01); "
+             "print(len(_kernels.advance_steps.stats.cache_hits), len(_kernels.advance_steps.stats.cache_misses))")
+    subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True)  # the original's cache is filled
+    assert Path(_kernels.advance_steps.stats.cache_path).is_relative_to(_jit.CACHE_DIR)
+    copy = tmp_path / "site" / "drill_sim"
+    shutil.copytree(_jit.PACKAGE, copy, ignore=shutil.ignore_patterns("*.pyc"))
+    assert _jit.fingerprint(copy) == _jit.fingerprint()
+    if not Path(_jit.CACHE_DIR).is_relative_to(_jit.PACKAGE):  # NUMBA_CACHE_DIR or the user cache: shared anyway
+        pytest.skip("the kernels' cache is outside the package")
+    out = subprocess.run([sys.executable, "-c", probe + "; print(_kernels.__file__)"], cwd=tmp_path,
+                         env=dict(os.environ, PYTHONPATH=str(copy.parent)), check=True, capture_output=True,
+                         text=True, timeout=120).stdout.split()
+    assert Path(out[2]).is_relative_to(copy), out
+    assert out[:2] == ["1", "0"], "the copy compiled its step kernel instead of loading it"

@@ -224,7 +224,7 @@ def test_run_live_serves_foxglove_and_takes_a_client_command(tmp_path: Path) -> 
                              "--no-progress", "--live", str(port)], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 180  # a kernel not yet compiled is compiled first, longer on a busy machine
         while True:
             try:
                 client = FoxgloveClient(f"ws://localhost:{port}", timeout=2)

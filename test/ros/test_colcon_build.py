@@ -8,8 +8,8 @@ fresh shell with only the venv), so the build works only if the script sets them
 underlay is the venv running the test (PyPI wheels): this exercises the ament_cmake path of
 msg_defs/CMakeLists.txt and the ament_python install of drill_sim. Needs colcon (``pip install
 colcon-common-extensions``) and the build dependencies that scripts/install_msgs.sh installs;
-without them it skips on a developer's machine and fails under CI. Takes about 1.5 minutes on
-2 cores (3 when the machine is busy).
+without them it skips on a developer's machine and fails under CI. Takes about 40 s on 2 cores
+(the build; the install loads the kernels the suite compiled).
 """
 
 from __future__ import annotations
@@ -63,6 +63,21 @@ def _clean_env(tmp_path: Path) -> dict[str, str]:
     return env
 
 
+def _give_the_install_the_checkouts_kernels(installed: Path) -> None:
+    """Copy the kernels the suite compiled into the install's cache: the sources are the same.
+
+    The cache is keyed by the package's sources, not their path (drill_sim._jit), so the install
+    loads them instead of spending one to two minutes compiling its copy; test_jit checks that a
+    copy does load them. The wait below still allows for a compilation.
+    """
+    from drill_sim import _jit
+
+    assert _jit.fingerprint(installed) == _jit.fingerprint(), "the install's kernel sources differ from the checkout's"
+    source, target = Path(_jit.CACHE_DIR), _jit.cache_dir(installed)
+    if source.is_dir() and source != target:
+        shutil.copytree(source, target, dirs_exist_ok=True)
+
+
 def test_colcon_script_refuses_a_venv_without_colcon(tmp_path: Path):
     fake = tmp_path / "venv"
     (fake / "bin").mkdir(parents=True)
@@ -112,6 +127,7 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
     # the installed executable runs: it starts the rig and stops cleanly on SIGTERM (in this venv
     # the editable checkout's package may shadow the install's; the entry point is the same)
     site = sorted((install / "drill_sim").glob("lib/python3*/site-packages"))
+    _give_the_install_the_checkouts_kernels(site[0] / "drill_sim")
     run_env = dict(env, PYTHONPATH=os.pathsep.join(str(p) for p in site),
                    AMENT_PREFIX_PATH=f"{install / 'drill_sim'}{os.pathsep}{install / 'drill_sim_msgs'}{os.pathsep}{VENV}",
                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(150 + os.getpid() % 50))
@@ -123,8 +139,8 @@ def test_colcon_build_installs_both_packages(tmp_path: Path):
     reader = threading.Thread(target=lambda: lines.extend(node.stdout), daemon=True)
     reader.start()
     try:
-        # the install's package is a fresh copy, so numba compiles every kernel first (20 s on an
-        # idle machine, far longer on a busy one): wait for the rig to start, not a fixed time
+        # wait for the rig to start, not a fixed time: a kernel the suite did not compile yet is
+        # compiled first (20 s on an idle machine, far longer on a busy one)
         deadline = time.monotonic() + STARTUP_S
         while not any("lockstep mode" in line for line in lines) and node.poll() is None:
             assert time.monotonic() < deadline, f"sim_node not started after {STARTUP_S} s:\n{''.join(lines)[-3000:]}"

@@ -1,7 +1,12 @@
 """``drill-sim replay`` (drill_sim.ros.player) republishes every recorded message with its timing.
 
-Tolerance: each message arrives within 50 ms of its recorded offset from the first message
-(scaled by --rate), by the middleware's receive stamps in a subscriber on a private ROS domain.
+Tolerance, by the middleware's receive stamps in a subscriber on a private ROS domain, each
+message's arrival against its recorded offset (scaled by --rate), aligned on the median error:
+99 % of the messages within 50 ms and none beyond 250 ms, and the arrivals' rate within 1 % of
+the asked one. A percentile, not the worst case, carries the tight bound: on the 2-core CI
+machine the player, its subscriber and the DDS threads share the cores, and one scheduler stall
+of ~100 ms was seen once in CI (worst 103 ms) while every other message was on time. A player that
+ignored --rate, drifted, or paced from the previous message instead of the schedule fails all three.
 """
 
 from __future__ import annotations
@@ -14,12 +19,15 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drill_sim.io.reader import read_bag
 
 pytestmark = pytest.mark.ros
-TOLERANCE = 0.1  # s: pacing on a 2-core machine that also runs the subscribers (51.9 ms seen in CI)
+TYPICAL = 0.05  # s: the 99th percentile of the timing error
+STALL = 0.25  # s: any one message, so that a single scheduler stall on a loaded machine passes
+RATE_ERROR = 0.01  # relative error of the arrivals' rate against --rate
 
 
 def _receiver(times: list[float]):
@@ -85,15 +93,20 @@ def test_replay_republishes_every_message_on_time(recorded, tmp_path) -> None:
     assert proc.returncode == 0, out
     assert {n: len(got[n]) for n in expected} == expected, out
     first_log = min(int(s.time_ns[0]) for s in series.values())
-    first_wall = min(v[0] for v in got.values())
-    worst = 0.0
+    offsets, arrivals = [], []
     for name, s in series.items():
         if name == "drill_sim/config":
             continue  # latched, may arrive again on late joining; its offset is 0 anyway
-        offsets = (s.time_ns - first_log) * 1e-9 / rate
-        arrived = [w - first_wall for w in got[name]]
-        worst = max(worst, max(abs(a - o) for a, o in zip(arrived, offsets)))
-    assert worst < TOLERANCE, f"worst timing error {worst * 1e3:.1f} ms"
+        offsets.extend((s.time_ns - first_log) * 1e-9 / rate)
+        arrivals.extend(got[name])
+    offset, arrival = np.asarray(offsets), np.asarray(arrivals) - min(arrivals)
+    error = arrival - offset
+    error -= np.median(error)
+    slope = np.polyfit(offset, arrival, 1)[0]
+    typical, worst = np.quantile(np.abs(error), 0.99), np.max(np.abs(error))
+    report = f"99th percentile {typical * 1e3:.1f} ms, worst {worst * 1e3:.1f} ms, rate ratio {slope:.4f}"
+    assert typical < TYPICAL and worst < STALL, report
+    assert abs(slope - 1.0) < RATE_ERROR, report
     assert clocks and clocks == sorted(clocks) and clocks[-1] == max(int(s.time_ns[-1]) for s in series.values())
 
 
