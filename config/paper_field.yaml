@@ -1,22 +1,22 @@
 # The paper's field rig, calibrated: default.yaml with the values below fitted to the paper's figures
 # by `drill-sim study paper --calibrate` (drill_sim/study/calibrate.py states the procedure).
 # Command: drill-sim study paper --calibrate field --budget 12 --calibrate-duration 60 --write-configs config
-# Date: 2026-12-21 13:15 UTC
+# Date: 2026-12-21 19:28 UTC
 # Evaluations: 12 of a budget of 12, each the rig's study sweeps at 60 s per case (scored from 30 s)
 #
 # Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --field-fit in the command):
-#   contact.stribeck_speed = 0.1   (start 0.1, bounds [0.02, 0.5], log)
-#   bit.rgd.wear_flat_length = 0.006   (start 0.006, bounds [0.002, 0.012])
+#   contact.stribeck_speed = 0.108   (start 0.1, bounds [0.02, 0.5], log)
+#   bit.rgd.wear_flat_length = 0.00621   (start 0.006, bounds [0.002, 0.012])
 # Physical (not fitted): every other value, as the stock config has it.
 #
-# Objective 0.3437 (mean over the targets of the mean squared residual; 1 = at the tolerance); 3 of 4 targets pass at 60 s per case.
+# Objective 0.4195 (mean over the targets of the mean squared residual; 1 = at the tolerance); 3 of 4 targets pass at 60 s per case.
 # Residuals per check (0 = the paper's value, |r| <= 1 within its tolerance; a trend or bound: 0 passes):
-#   fig7_peak_ratio (target): pass; residuals 0.726, 0.155, -0.543, 0.148, 0.219, 0.122; ours 5.323, 4.093, 3.399, 2.658, 2.51, 2.444
-#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [5.323, 4.093, 3.399, 2.658, 2.51, 2.444]
-#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [95.28, 146.1, 182.2, 197.7, 224.1, 261.8]
-#   fig8_peak_flat (target): pass; residuals -0.394, -0.172, -0.0058, -0.371, 0.739, 0.204; ours 127.8, 134, 138.6, 128.5, 159.3, 144.4
-#   fig8_stick_rises (target): FAIL; residuals 0, 0, 1.41, 0, 1.83; ours [9.556, 9.625, 12.36, 10.12, 14.27, 9.724]
-#   fig8_frequency_rises: FAIL; residuals 1.39, 1.13, 0, 1.22, 0; ours [4.257, 5.241, 5.575, 4.908, 5.456, 4.936]
+#   fig7_peak_ratio (target): pass; residuals 0.897, -0.0882, -0.874, 0.115, 0.232, 0.134; ours 5.446, 3.947, 3.215, 2.645, 2.514, 2.448
+#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [5.446, 3.947, 3.215, 2.645, 2.514, 2.448]
+#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [97.5, 141, 172.4, 196.8, 224.5, 262.3]
+#   fig8_peak_flat (target): pass; residuals -0.169, -0.231, -0.084, -0.49, 0.345, 0.629; ours 134.6, 132.8, 136.9, 125.6, 148.9, 156.8
+#   fig8_stick_rises (target): FAIL; residuals 1.42, 0, 1.08, 0, 1.77; ours [10.7, 8.496, 10.61, 10.21, 13.59, 9.535]
+#   fig8_frequency_rises: FAIL; residuals 1.03, 0, 1.05, 1.28, 0; ours [4.798, 4.871, 4.725, 4.849, 5.545, 5.423]
 
 material:
   youngs_modulus: 210000000000.0
@@ -57,7 +57,7 @@ contact:
   static_friction: 0.35
   kinetic_friction: 0.25
   presliding_displacement: 0.0002
-  stribeck_speed: 0.1
+  stribeck_speed: 0.108
 top_drive:
   inertia: 500.0
   max_torque: 60000.0
@@ -80,7 +80,7 @@ bit:
     intrinsic_specific_energy: 80000000.0
     cutting_orientation: 0.7
     contact_strength: 60000000.0
-    wear_flat_length: 0.006
+    wear_flat_length: 0.00621
     friction: 0.6
     geometry_number: 1.0
     contact_ramp_depth: 0.0002
