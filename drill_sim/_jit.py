@@ -21,8 +21,9 @@ set, else ``__pycache__/numba-<fingerprint>`` inside the package if writable, el
 ``~/.cache/drill_sim/numba-<fingerprint>`` (``$XDG_CACHE_HOME``). Older fingerprints beside a
 new one are removed. Inside it a kernel's file is found by its place in the package, not its
 absolute path (:class:`PackageCacheLocator`), so a copy of the same sources (a colcon install,
-an image) loads the kernels compiled for them. Only the kernels decorated here use it: numba's own setting is restored
-after each decoration, so other numba code in the process caches as it would.
+an image) loads the kernels compiled for them. Only the kernels decorated here use it: numba's
+own settings are restored after each decoration, so other numba code in the process caches as
+it would.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from drill_sim.stepping.run import RunResult
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Every ROS test in one pytest-xdist group, so that they run one after another on one worker.
 
-    scripts/test.sh runs the suite on two workers (``-n 2 --dist loadgroup``). ROS tests pick
+    scripts/test.sh runs the suite on one worker per core (``-n auto --dist loadgroup``). ROS tests pick
     random DDS domains from one range and several time a node against the wall clock; side by
     side with each other they could meet on a domain or miss a deadline, beside a numerical test
     they only share the cores. Without xdist the mark does nothing.
