@@ -61,7 +61,7 @@ setup(
     install_requires=[
         "numpy",
         "scipy",
-        "numba",
+        "numba>=0.68",  # drill_sim._jit: its cache locator setting (CACHE_LOCATOR_CLASSES)
         "pyyaml",
         "pydantic>=2",
         "mcap",

@@ -126,18 +126,14 @@ def _compiled(**extra: Any) -> Callable[[Callable[..., Any]], Any]:
     jit = numba.njit(**_OPTIONS, **extra)
 
     def decorate(function: Callable[..., Any]) -> Any:
-        # both settings are read as each kernel is decorated; numba before 0.68 has no locator
-        # setting and keys by the absolute path, which only costs a copy of the package a compilation
-        previous = _numba_settings.CACHE_DIR, getattr(_numba_settings, "CACHE_LOCATOR_CLASSES", None)
+        previous = _numba_settings.CACHE_DIR, _numba_settings.CACHE_LOCATOR_CLASSES
+        # both are read as each kernel is decorated
         _numba_settings.CACHE_DIR = CACHE_DIR
-        if previous[1] is not None:
-            _numba_settings.CACHE_LOCATOR_CLASSES = f"{__name__}.{PackageCacheLocator.__name__}"
+        _numba_settings.CACHE_LOCATOR_CLASSES = f"{__name__}.{PackageCacheLocator.__name__}"
         try:
             return jit(function)
         finally:
-            _numba_settings.CACHE_DIR = previous[0]
-            if previous[1] is not None:
-                _numba_settings.CACHE_LOCATOR_CLASSES = previous[1]
+            _numba_settings.CACHE_DIR, _numba_settings.CACHE_LOCATOR_CLASSES = previous
 
     return decorate
 

@@ -88,8 +88,7 @@ def test_a_copy_of_the_package_loads_the_kernels_compiled_for_its_sources(tmp_pa
     copy = tmp_path / "site" / "drill_sim"
     shutil.copytree(_jit.PACKAGE, copy, ignore=shutil.ignore_patterns("*.pyc"))
     assert _jit.fingerprint(copy) == _jit.fingerprint()
-    if not Path(_jit.CACHE_DIR).is_relative_to(_jit.PACKAGE):  # NUMBA_CACHE_DIR or the user cache: shared anyway
-        pytest.skip("the kernels' cache is outside the package")
+    # the cache comes along inside the package, or is shared outside it (NUMBA_CACHE_DIR, the user cache)
     out = subprocess.run([sys.executable, "-c", probe + "; print(_kernels.__file__)"], cwd=tmp_path,
                          env=dict(os.environ, PYTHONPATH=str(copy.parent)), check=True, capture_output=True,
                          text=True, timeout=120).stdout.split()
