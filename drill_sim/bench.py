@@ -23,7 +23,11 @@ Figures, not assertions (targets live in the README, next to the figures this pr
   after one injected stall, step times) and in ``fast`` mode with recording against the
   headless simulator (:mod:`drill_sim.ros.bench`);
 * with ``--live``: the cost of the live Foxglove server with nobody connected, in a ``fast``
-  node and in a headless run (:func:`drill_sim.ros.bench.bench_live`).
+  node and in a headless run (:func:`drill_sim.ros.bench.bench_live`);
+* with ``--terms``, instead of all the above: what the physics terms of issue 9 cost, the
+  Stribeck wall friction and the Bingham or power-law mud torque and drag, each on its own
+  and the first two together, against the rig with them off, at the rig's own drive speed and
+  at 9 rad/s (:func:`measure_terms`).
 
 Each case runs from the static equilibrium at 9 rad/s, the drive speed of the regular
 stick-slip cycle, for ``--seconds`` simulated seconds after one second of warm-up.
@@ -163,6 +167,88 @@ def startup_seconds(cold: bool, config_path: str | None) -> float:
             env["NUMBA_CACHE_DIR"] = cache
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
+
+
+TERM_CASES = (  # (name, overrides that turn the term on); a config's own non-zero setting is kept
+    ("terms off", ()),
+    ("Stribeck wall", ("contact.stribeck_speed",)),
+    ("Bingham mud", ("mud.rheology=bingham",)),
+    ("power-law mud", ("mud.rheology=power_law",)),
+    ("Stribeck + Bingham", ("contact.stribeck_speed", "mud.rheology=bingham")),
+)
+TYPICAL_STRIBECK_SPEED = 0.1  # v_s [m/s] where the config has none: the field fit's 0.108, rounded
+
+
+@dataclass(frozen=True)
+class TermFigure:
+    case: str
+    drive_speed: float  # ω_cmd [rad/s]
+    step_us: float  # wall time per time step, fastest of the repeats [µs]
+    real_time_factor: float
+    iterations_per_step: float  # Newton iterations per step
+    refactorisations: int  # factor renewals in the timed window
+    relative_rtf: float  # real-time factor over the same drive speed's "terms off" (issue 9: >= 0.9)
+
+
+def _term_overrides(base: config_module.Config, case: tuple[str, ...]) -> list[str]:
+    off = ["contact.stribeck_speed=0", "mud.rheology=none"]
+    stribeck = base.contact.stribeck_speed or TYPICAL_STRIBECK_SPEED
+    on = [f"contact.stribeck_speed={stribeck:g}" if item == "contact.stribeck_speed" else item for item in case]
+    return off + on
+
+
+def measure_terms(base: config_module.Config, seconds: float, repeats: int = 3) -> list[TermFigure]:
+    """Every :data:`TERM_CASES` case, ``repeats`` rounds in turn, the fastest run of each kept.
+
+    Each run starts from the static equilibrium and is timed over ``seconds`` after one second;
+    a run is deterministic, so its repeats do the same work and only other load on the machine
+    makes one slower. The drive speeds are the config's own initial command and 9 rad/s.
+    """
+    speeds = sorted({base.top_drive.initial_speed_cmd, 9.0} - {0.0})
+    best: dict[tuple[str, float], tuple[float, float, int]] = {}
+    for _ in range(repeats):
+        for speed in speeds:
+            for name, case in TERM_CASES:
+                overrides = [*_term_overrides(base, case), f"top_drive.initial_speed_cmd={speed:g}"]
+                sim = Simulator(config_module.with_overrides(base, overrides))
+                sim.advance(1.0)
+                s = sim.state
+                iterations, refactorisations, steps = s.newton_iterations, s.refactorisations, s.steps
+                start = time.perf_counter()
+                sim.advance(seconds)
+                wall = time.perf_counter() - start
+                steps = s.steps - steps
+                figure = (wall / steps * 1e6, (s.newton_iterations - iterations) / steps,
+                          s.refactorisations - refactorisations)
+                if (name, speed) not in best or figure[0] < best[name, speed][0]:
+                    best[name, speed] = figure
+    figures = []
+    for speed in speeds:
+        off_us = best[TERM_CASES[0][0], speed][0]
+        for name, _ in TERM_CASES:
+            step_us, per_step, renewals = best[name, speed]
+            figures.append(TermFigure(name, speed, step_us, 1e6 * base.solver.time_step / step_us, per_step,
+                                      renewals, off_us / step_us))
+    return figures
+
+
+def run_terms(config_path: str | None, seconds: float) -> dict[str, Any]:
+    base = config_module.load(config_path)
+    return {"machine": machine.describe(), "config": config_path or "built-in defaults", "seconds": seconds,
+            "terms": [asdict(f) for f in measure_terms(base, seconds)]}
+
+
+def report_terms(figures: dict) -> str:
+    lines = [
+        f"machine        {figures['machine']}",
+        f"config         {figures['config']}, {figures['seconds']:g} s per run, fastest of 3",
+        "",
+        "ω_cmd rad/s  case                  µs/step     RTF  Newton/step  refactorisations  RTF vs off",
+    ]
+    for t in figures["terms"]:
+        lines.append(f"{t['drive_speed']:11.3g}  {t['case']:<20} {t['step_us']:8.0f} {t['real_time_factor']:7.2f} "
+                     f"{t['iterations_per_step']:12.2f} {t['refactorisations']:17d} {100 * t['relative_rtf']:10.0f} %")
+    return "\n".join(lines)
 
 
 def fitted_exponent(figures: list[MeshFigure]) -> float:

@@ -214,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=_positive_int, nargs="*", default=[100, 300, 1000, 3000], metavar="N",
                        help="element counts of the scaling study (default 100 300 1000 3000)")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON (for tracking)")
+    bench.add_argument("--terms", action="store_true",
+                       help="only the cost of issue 9's physics terms (Stribeck wall, Bingham and power-law mud) against "
+                            "the rig with them off, at its drive speed and 9 rad/s, --seconds each")
     bench.add_argument("--sweep", action="store_true",
                        help="only the sweep engine: cases per minute on 1 and 2 workers, scheduling overhead per case")
     bench.add_argument("--sweep-cases", type=_positive_int, default=3, metavar="N",
@@ -758,6 +761,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.json:
             Path(args.json).write_text(soak.as_json(result))
         return 0 if result.exit_code == 0 else 1
+    if args.terms:
+        figures = bench.run_terms(args.config, args.seconds)
+        print(bench.report_terms(figures))
+        if args.json:
+            Path(args.json).write_text(json.dumps(figures, indent=2))
+        return 0
     if args.sweep:
         from drill_sim.sweep import bench as sweep_bench
 

@@ -400,83 +400,93 @@ def drive_forces(v, dt, params, cmd, committed, trial):
 # Viscous mud torque and drag on the moving pipe (annular Couette flow)
 
 
+# the root of x - 1 - ln x = s²/2 as x - 1 = Σ aⱼ sʲ, j = 1..11 (_bingham_torque)
+_A = (1.0, 1.0 / 3.0, 1.0 / 36.0, -1.0 / 270.0, 1.0 / 4320.0, 1.0 / 17010.0, -139.0 / 5443200.0, 1.0 / 204120.0,
+      -571.0 / 2351462400.0, -281.0 / 1515591000.0, 163879.0 / 2172751257600.0)
+# |a₁₂| s¹² < 1e-13, a₁₂ = -5221/354648294000 the first term left out: where the series is the root
+_PLUG_SERIES_LIMIT = (1e-13 * 354648294000.0 / 5221.0) ** (1.0 / 12.0)
+
+
 @kernel
-def _bingham_torque(speed, radius, hole, mu_p, tau_y):
+def _bingham_torque(speed, node, mud):
     """Torque per metre t [N·m/m] and dt/dΩ of a Bingham fluid sheared by a pipe turning at ``speed`` ≥ 0.
 
     Concentric Couette flow (Bird, Stewart & Lightfoot, ex. 3.6; Buckingham-Reiner for the
     rotational case): τ(r) = t/(2π r²) and τ = τ_y + μ_p γ̇ where τ > τ_y. While the yield
     radius r_y = R sqrt(x) lies inside the hole, x = t/(2π τ_y R²) solves
-    x - 1 - ln x = 2 μ_p Ω / τ_y; beyond it the whole gap flows and
-    t = 4π(μ_p Ω + τ_y ln(R_h/R)) / (R⁻² - R_h⁻²).
+    x - 1 - ln x = T = 2 μ_p Ω / τ_y; beyond it the whole gap flows and
+    t = 4π(μ_p Ω + τ_y ln(R_h/R)) / (R⁻² - R_h⁻²) (the factors: :func:`~drill_sim.physics.bundles.mud_parameters`).
+
+    The root is its series in s = sqrt(2T), x = 1 + Σ aⱼ sʲ (j = 1..11; the inverse of
+    x - 1 - ln x = (x-1)²/2 - (x-1)³/3 + ..., the branch point expansion of Lambert's W₋₁,
+    reverted in exact fractions): its error, about |a₁₂| s¹² = 1.5e-8 s¹², is below 1e-13 for
+    s < 0.37, which covers the speeds a string turns at (s = 0.19 at 3 rad/s in 7 Pa, 20 cP mud),
+    so no logarithm is taken there. Beyond, Newton from that start (or from 1 + T + s, above the
+    root, where the series is no start) until the error a step leaves, δ² f''/(2f') = δ²/(2x(x-1)),
+    is below 1e-13 x. The torque is within 1e-13 of the exact one (test/physics/test_mud.py holds
+    it to 1e-12 against the root to 50 digits).
     """
-    if tau_y == 0.0:
-        c = 4.0 * math.pi * mu_p * radius * radius * hole * hole / (hole * hole - radius * radius)
-        return c * speed, c
-    full_x = (hole / radius) ** 2
-    target = 2.0 * mu_p * speed / tau_y
-    if target >= full_x - 1.0 - math.log(full_x):  # the whole annulus is sheared
-        c = 4.0 * math.pi / (radius ** -2 - hole ** -2)
-        return c * (mu_p * speed + tau_y * math.log(hole / radius)), c * mu_p
-    x = 1.0 + target + math.sqrt(2.0 * target)  # above the root of x - 1 - ln x = target
-    for _ in range(50):  # Newton on a convex function from above: monotone convergence
-        step = (x - 1.0 - math.log(x) - target) / (1.0 - 1.0 / x)
-        x -= step
-        if abs(step) < 1e-14 * x:
-            break
-    scale = 2.0 * math.pi * tau_y * radius * radius
-    slope = scale * (2.0 * mu_p / tau_y) / max(1.0 - 1.0 / x, 1e-300)
-    return scale * x, slope
+    mu_p = mud.plastic_viscosity
+    if speed >= mud.full_shear_speed[node]:  # the whole annulus is sheared
+        c = mud.torque_coefficient[node]
+        return c * mu_p * speed + mud.full_yield_torque[node], c * mu_p
+    rate = mud.plug_rate  # τ_y > 0 here: with τ_y = 0 the whole gap always flows
+    target = rate * speed
+    s = math.sqrt(2.0 * target)
+    s2 = s * s
+    s4 = s2 * s2
+    # Estrin's scheme: pairs of terms side by side, a shorter chain of dependent multiplications than Horner's
+    x = 1.0 + s * ((_A[0] + s * _A[1]) + s2 * (_A[2] + s * _A[3]) + s4 * ((_A[4] + s * _A[5]) + s2 * (_A[6] + s * _A[7]))
+                   + s4 * s4 * (_A[8] + s * _A[9] + s2 * _A[10]))
+    if s > _PLUG_SERIES_LIMIT:
+        above = 1.0 + target + s
+        if not 1.0 < x < above:
+            x = above
+        for _ in range(50):  # Newton on a convex increasing function: from below it steps above, then descends
+            step = (x - 1.0 - math.log(x) - target) / (1.0 - 1.0 / x)
+            x -= step
+            if step * step <= 2e-13 * x * x * (x - 1.0):
+                break
+    plug = mud.plug_torque[node]
+    return plug * x, plug * rate / max(1.0 - 1.0 / x, 1e-300)
 
 
-@kernel
-def couette_torque(omega, radius, hole, mud):
-    """Viscous torque per metre t(Ω) [N·m/m] of the mud on a pipe of radius R turning at Ω in a hole of radius R_h.
+@inline_kernel
+def couette_flow(omega, node, mud):
+    """Mud on the pipe at ``node`` turning at Ω: torque per metre t(Ω) [N·m/m], dt/dΩ, axial drag c_a [N·s/m²].
 
-    Returns (t, dt/dΩ); t has the sign of Ω (it resists the spin). Exact concentric Couette
-    solutions: Newtonian t = 4π μ Ω R² R_h² / (R_h² - R²); power law τ = K γ̇ⁿ,
-    t = 2π K [2Ω / (n (R^(-2/n) - R_h^(-2/n)))]ⁿ; Bingham (:func:`_bingham_torque`). The
-    yield stress makes t(0⁺) = 2π τ_y R² set-valued at rest, and the power law's slope is
-    infinite there for n < 1: both are regularised by a linear ramp over |Ω| < Ω_y
-    (``mud.yield_speed``), the same device as the stick springs of friction.
+    t has the sign of Ω (it resists the spin); c_a is the drag per metre and per m/s of axial
+    pipe velocity. Exact concentric Couette solutions (:func:`~drill_sim.physics.bundles.mud_parameters`
+    lists them; Bingham: :func:`_bingham_torque`). The yield stress makes t(0⁺) = 2π τ_y R²
+    set-valued at rest, and the power law's slope is infinite there for n < 1: both are
+    regularised by a linear ramp over |Ω| < Ω_y (``mud.yield_speed``), the same device as the
+    stick springs of friction.
+
+    The axial drag is that of axial annular Couette flow of a Newtonian fluid, F = 2π μ u̇ / ln(R_h/R)
+    per metre (exact). For the non-Newtonian laws μ is the apparent viscosity τ_w/γ̇_w at the
+    pipe wall of the rotational flow at Ω (the rotation dominates the shear of a turning string;
+    at rest the plastic viscosity, resp. the power law at Ω_y) — an approximation, stated in
+    docs/model.md.
     """
+    drag = mud.drag_coefficient[node]
+    if mud.rheology == MUD_NEWTONIAN:
+        c = mud.torque_coefficient[node]
+        return c * omega, c, drag
     speed = abs(omega)
     sign = 1.0 if omega >= 0.0 else -1.0
-    if mud.rheology == MUD_NEWTONIAN:
-        c = 4.0 * math.pi * mud.plastic_viscosity * radius * radius * hole * hole / (hole * hole - radius * radius)
-        return c * omega, c
     ramp = speed < mud.yield_speed
     at = mud.yield_speed if ramp else speed
     if mud.rheology == MUD_BINGHAM:
-        torque, slope = _bingham_torque(at, radius, hole, mud.plastic_viscosity, mud.yield_point)
-    else:  # MUD_POWER_LAW
+        torque, slope = _bingham_torque(at, node, mud)
+    else:  # MUD_POWER_LAW: one power for the torque (Ωⁿ) and the apparent viscosity (Ωⁿ⁻¹)
         n = mud.flow_index
-        gap = radius ** (-2.0 / n) - hole ** (-2.0 / n)
-        torque = 2.0 * math.pi * mud.consistency * (2.0 * at / (n * gap)) ** n
+        power = at ** (n - 1.0)
+        torque = mud.torque_coefficient[node] * power * at
         slope = n * torque / at
+        drag *= power
     if ramp:
-        return sign * torque * speed / mud.yield_speed, torque / mud.yield_speed
-    return sign * torque, slope
-
-
-@kernel
-def couette_drag_coefficient(omega, radius, hole, mud):
-    """Axial drag per metre and per m/s of pipe velocity, c_a [N·s/m²], of the mud in the annulus.
-
-    Axial annular Couette flow of a Newtonian fluid: F = 2π μ u̇ / ln(R_h/R) per metre (exact).
-    For the non-Newtonian laws μ is the apparent viscosity τ_w/γ̇_w at the pipe wall of the
-    rotational flow at Ω (the rotation dominates the shear of a turning string; at rest the
-    plastic viscosity, resp. the power law at Ω_y) — an approximation, stated in docs/model.md.
-    """
-    if mud.rheology == MUD_NEWTONIAN or mud.rheology == MUD_BINGHAM:
-        viscosity = mud.plastic_viscosity
-    else:
-        n = mud.flow_index
-        speed = max(abs(omega), mud.yield_speed)
-        gap = radius ** (-2.0 / n) - hole ** (-2.0 / n)
-        wall_rate = 2.0 * speed / (n * gap) * radius ** (-2.0 / n)  # γ̇ at r = R
-        viscosity = mud.consistency * wall_rate ** (n - 1.0)
-    return 2.0 * math.pi * viscosity / math.log(hole / radius)
+        return sign * torque * speed / mud.yield_speed, torque / mud.yield_speed, drag
+    return sign * torque, slope, drag
 
 
 @kernel
@@ -484,12 +494,12 @@ def mud_forces(v, string, mud, g):
     """Viscous mud torque on θx and axial drag on u of every node: t(Ω_i) L_i and c_a u̇_i L_i."""
     if mud.rheology == MUD_NONE:
         return
-    radii, lengths, hole = string.pipe_radius, string.tributary, string.hole_radius
-    for i in range(radii.size):
+    lengths = string.tributary
+    for i in range(lengths.size):
         o = N_DOF * i
-        torque, _ = couette_torque(v[o + TX], radii[i], hole, mud)
+        torque, _, drag = couette_flow(v[o + TX], i, mud)
         g[o + TX] += torque * lengths[i]
-        g[o + U] += couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * v[o + U] * lengths[i]
+        g[o + U] += drag * v[o + U] * lengths[i]
 
 
 @kernel
@@ -497,12 +507,12 @@ def mud_tangent(v, c1, scale, string, mud, out):
     """What the mud adds to the tangent diagonal: (1+α) c₁ (dt/dΩ, c_a) L_i on θx and u."""
     if mud.rheology == MUD_NONE:
         return
-    radii, lengths, hole = string.pipe_radius, string.tributary, string.hole_radius
-    for i in range(radii.size):
+    lengths = string.tributary
+    for i in range(lengths.size):
         o = N_DOF * i
-        _, slope = couette_torque(v[o + TX], radii[i], hole, mud)
+        _, slope, drag = couette_flow(v[o + TX], i, mud)
         out[o + TX] += scale * c1 * slope * lengths[i]
-        out[o + U] += scale * c1 * couette_drag_coefficient(v[o + TX], radii[i], hole, mud) * lengths[i]
+        out[o + U] += scale * c1 * drag * lengths[i]
 
 
 @kernel

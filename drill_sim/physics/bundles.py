@@ -91,9 +91,7 @@ class StringArrays(NamedTuple):
     constant_force: np.ndarray  # f_ext: gravity and flow drag per DOF [N, N·m]
     fixed: np.ndarray  # bool per DOF: Dirichlet, held at 0
     bit_dof: int  # index of the bit node's u; its θx is bit_dof + TX
-    pipe_radius: np.ndarray  # R_p, pipe outer radius around each node for the mud's Couette flow [m]
     tributary: np.ndarray  # L_i, length of string each node stands for [m]
-    hole_radius: float  # R_h [m]
 
 
 class ContactParameters(NamedTuple):
@@ -150,7 +148,12 @@ class WeakeningParameters(NamedTuple):
 
 
 class MudParameters(NamedTuple):
-    """Viscous torque and drag of the mud on the moving pipe (config ``mud.*``; docs/model.md §8)."""
+    """Viscous torque and drag of the mud on the moving pipe (config ``mud.*``; docs/model.md §8).
+
+    The scalars are the config's; the arrays are the per-metre coefficients of each node's
+    annulus (pipe radius R around the node, hole radius R_h) that :func:`mud_parameters` works
+    out once, so a force pass does no logarithm or power that only the geometry decides.
+    """
 
     rheology: int  # MUD_NONE, MUD_NEWTONIAN, MUD_BINGHAM or MUD_POWER_LAW
     plastic_viscosity: float  # μ_p (Bingham) or μ (Newtonian) [Pa·s]
@@ -158,6 +161,56 @@ class MudParameters(NamedTuple):
     consistency: float  # K [Pa·sⁿ]
     flow_index: float  # n [-]
     yield_speed: float  # Ω_y, below which the yield/power-law torque ramps linearly to zero [rad/s]
+    # per node: t(Ω) = torque_coefficient·Ω (Newtonian), torque_coefficient·(μ_p Ω) + full_yield_torque
+    # once the whole gap shears (Bingham), torque_coefficient·Ωⁿ (power law) [N·m/m per unit]
+    torque_coefficient: np.ndarray
+    full_yield_torque: np.ndarray  # Bingham: 4π τ_y ln(R_h/R) / (R⁻² - R_h⁻²) [N·m/m]
+    plug_torque: np.ndarray  # Bingham: 2π τ_y R², the torque per metre that just yields the mud at the pipe [N·m/m]
+    full_shear_speed: np.ndarray  # Bingham: Ω above which the whole gap flows (no plug at the hole wall) [rad/s]
+    plug_rate: float  # Bingham: 2 μ_p / τ_y, T = plug_rate Ω in the plug regime's x - 1 - ln x = T [s]
+    # axial drag c_a per metre: drag_coefficient (Newtonian, Bingham), drag_coefficient·Ω^(n-1) (power law)
+    drag_coefficient: np.ndarray
+
+
+def mud_parameters(rheology: int, plastic_viscosity: float, yield_point: float, consistency: float,
+                   flow_index: float, yield_speed: float, radius: np.ndarray, hole: float) -> MudParameters:
+    """The mud's bundle for pipes of outer radius ``radius`` (one per node) in a hole of radius ``hole``.
+
+    The geometry-only factors of the exact concentric Couette solutions
+    (:func:`drill_sim.physics._kernels.couette_flow` uses them):
+
+    * Newtonian: t = 4π μ Ω R² R_h² / (R_h² - R²);
+    * Bingham, whole gap sheared: t = 4π (μ_p Ω + τ_y ln(R_h/R)) / (R⁻² - R_h⁻²), which holds
+      for Ω ≥ τ_y (x_h - 1 - ln x_h) / (2 μ_p), x_h = (R_h/R)²; below, a plug at the hole wall
+      and t = 2π τ_y R² x with x from x - 1 - ln x = 2 μ_p Ω / τ_y;
+    * power law: t = 2π K [2Ω / (n (R^(-2/n) - R_h^(-2/n)))]ⁿ;
+    * axial drag 2π μ_app / ln(R_h/R), μ_app the plastic viscosity (Newtonian, Bingham) or the
+      power law's apparent viscosity K γ̇_wⁿ⁻¹ at the pipe wall, γ̇_w = 2Ω R^(-2/n) / (n (R^(-2/n) - R_h^(-2/n))).
+    """
+    radius = np.asarray(radius, dtype=float)
+    log_gap = np.log(hole / radius)
+    shear_gap = 4.0 * math.pi / (radius ** -2.0 - hole ** -2.0)  # 4π R² R_h² / (R_h² - R²) [m²]
+    zeros = np.zeros_like(radius)
+    full_yield, plug, full_speed, plug_rate = zeros, zeros, zeros, 0.0
+    if rheology == MUD_POWER_LAW:
+        n = flow_index
+        gap = radius ** (-2.0 / n) - hole ** (-2.0 / n)
+        torque = 2.0 * math.pi * consistency * (2.0 / (n * gap)) ** n
+        drag = 2.0 * math.pi * consistency * (2.0 * radius ** (-2.0 / n) / (n * gap)) ** (n - 1.0) / log_gap
+    else:
+        torque = shear_gap * (plastic_viscosity if rheology == MUD_NEWTONIAN else 1.0)
+        drag = 2.0 * math.pi * plastic_viscosity / log_gap
+        if rheology == MUD_BINGHAM:
+            full_yield = shear_gap * yield_point * log_gap
+            plug = 2.0 * math.pi * yield_point * radius ** 2
+            plug_rate = 2.0 * plastic_viscosity / yield_point if yield_point > 0.0 else 0.0
+            x_hole = (hole / radius) ** 2
+            full_speed = (yield_point * (x_hole - 1.0 - np.log(x_hole)) / (2.0 * plastic_viscosity)
+                          if plastic_viscosity > 0.0 else np.full_like(radius, math.inf))
+    return MudParameters(rheology=rheology, plastic_viscosity=plastic_viscosity, yield_point=yield_point,
+                         consistency=consistency, flow_index=flow_index, yield_speed=yield_speed,
+                         torque_coefficient=torque, full_yield_torque=full_yield, plug_torque=plug,
+                         full_shear_speed=full_speed, plug_rate=plug_rate, drag_coefficient=drag)
 
 
 class Parameters(NamedTuple):
@@ -204,8 +257,7 @@ def string_arrays(model: DrillstringModel) -> StringArrays:
         stick_stiffness=model.contact_stick_stiffness, stick_damping=model.contact_stick_damping,
         point_element=model.contact_element, point_xi=model.contact_xi,
         constant_force=model.constant_force, fixed=model.fixed, bit_dof=model.bit_node * N_DOF + U,
-        pipe_radius=model.node_pipe_radius, tributary=model.node_tributary,
-        hole_radius=0.5 * model.config.well.hole_diameter,
+        tributary=model.node_tributary,
     )
 
 
@@ -217,6 +269,7 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
     early: found by the torsional-pendulum closed-form test).
     """
     c, bit, rgd, vw, td = config.contact, config.bit, config.bit.rgd, config.bit.velocity_weakening, config.top_drive
+    mud = config.mud
     bit_inertia = model.mass[0, model.bit_node * N_DOF + TX]
     return Parameters(
         contact=ContactParameters(mu_s=c.static_friction, mu_k=c.kinetic_friction, stribeck_speed=c.stribeck_speed),
@@ -235,9 +288,8 @@ def parameters(config: Config, model: DrillstringModel) -> Parameters:
         weakening=WeakeningParameters(mu_s=vw.static_friction, mu_k=vw.kinetic_friction,
                                       stribeck_speed=vw.stribeck_speed, rock_stiffness=vw.rock_stiffness,
                                       drillability=vw.drillability),
-        mud=MudParameters(rheology=_RHEOLOGY[config.mud.rheology], plastic_viscosity=config.mud.plastic_viscosity,
-                          yield_point=config.mud.yield_point, consistency=config.mud.consistency,
-                          flow_index=config.mud.flow_index, yield_speed=config.mud.yield_speed),
+        mud=mud_parameters(_RHEOLOGY[mud.rheology], mud.plastic_viscosity, mud.yield_point, mud.consistency,
+                           mud.flow_index, mud.yield_speed, model.node_pipe_radius, 0.5 * config.well.hole_diameter),
     )
 
 
@@ -265,7 +317,7 @@ def new_commands() -> np.ndarray:
 
 
 __all__ = [
-    "BIT_RGD", "BIT_VW", "BitParameters", "ContactParameters", "DriveParameters", "MudParameters", "Parameters", "RockParameters",
-    "RockSurface", "StepState", "StringArrays", "WeakeningParameters", "copy_state", "new_commands",
-    "new_rock_surface", "new_step_state", "parameters", "string_arrays",
+    "BIT_RGD", "BIT_VW", "BitParameters", "ContactParameters", "DriveParameters", "MudParameters", "Parameters",
+    "RockParameters", "RockSurface", "StepState", "StringArrays", "WeakeningParameters", "copy_state", "mud_parameters",
+    "new_commands", "new_rock_surface", "new_step_state", "parameters", "string_arrays",
 ]
