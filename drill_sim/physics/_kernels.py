@@ -574,6 +574,27 @@ def friction_stiffness(k_t, c_t, stuck, force_c, force_a, rate_c, rate_u, dt, c1
     return k * ratio * (1.0 - d_c * d_c), k * ratio * (1.0 - d_a * d_a)
 
 
+@inline_kernel
+def node_friction_stiffness(i, q, v, dt, c1, string, state):
+    """The wall friction's tangent at node ``i`` in ``state``: (r, n_y, n_z, k_c, k_a).
+
+    r is the node's radial position, n = (n_y, n_z) its direction; k_c and k_a are the friction
+    stiffness along the circumferential slip c = t·(v, w) + R_c θx and the axial one
+    (:func:`friction_stiffness`), both 0 off the wall. :func:`tangent_diagonal` puts k_c c cᵀ
+    into the factor; :func:`drill_sim.stepping._kernels.update_for_switches` updates the factor by it.
+    """
+    o = N_DOF * i
+    r = math.sqrt(q[o + V] ** 2 + q[o + W] ** 2)
+    if r <= string.clearance[i]:
+        return r, 0.0, 0.0, 0.0, 0.0
+    ny, nz = q[o + V] / r, q[o + W] / r
+    rate_c = -nz * v[o + V] + ny * v[o + W] + string.contact_radius[i] * v[o + TX]
+    circumferential, axial = friction_stiffness(string.stick_stiffness[i], string.stick_damping[i],
+                                                state.wall_stuck[i], state.wall_force[i, 0], state.wall_force[i, 1],
+                                                rate_c, v[o + U], dt, c1)
+    return r, ny, nz, circumferential, axial
+
+
 @kernel
 def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out, roll_coupling):
     """Diagonal of the nonlinear tangent ∂g/∂q₁ in ``state`` (contact, stick, bit, drive, mud).
@@ -593,21 +614,16 @@ def tangent_diagonal(q, dt, c1, alpha, string, params, cmd, state, out, roll_cou
     for i in range(roll_coupling.size):
         roll_coupling[i] = 0.0
     scale = 1.0 + alpha
-    clearance, arms, normal, stuck = string.clearance, string.contact_radius, state.normal, state.wall_stuck
-    k_wall, c_wall, k_stick, c_stick = string.wall_stiffness, string.wall_damping, string.stick_stiffness, string.stick_damping
-    friction = state.wall_force
+    clearance, arms, normal = string.clearance, string.contact_radius, state.normal
+    k_wall, c_wall = string.wall_stiffness, string.wall_damping
     for i in range(q.size // N_DOF):  # the nodes; points inside elements: contact_point_coefficients
         o = N_DOF * i
-        r = math.sqrt(q[o + V] ** 2 + q[o + W] ** 2)
+        r, ny, nz, circumferential, axial = node_friction_stiffness(i, q, state.v, dt, c1, string, state)
         if r > clearance[i]:
-            ny, nz = q[o + V] / r, q[o + W] / r
             normal_stiffness = k_wall[i] + c1 * c_wall[i]
             hoop = normal[i] / r
             out[o + V] += scale * (normal_stiffness * ny * ny + hoop * nz * nz)
             out[o + W] += scale * (normal_stiffness * nz * nz + hoop * ny * ny)
-            rate_c = -nz * state.v[o + V] + ny * state.v[o + W] + arms[i] * state.v[o + TX]
-            circumferential, axial = friction_stiffness(k_stick[i], c_stick[i], stuck[i], friction[i, 0],
-                                                        friction[i, 1], rate_c, state.v[o + U], dt, c1)
             out[o + U] += scale * axial
             out[o + TX] += scale * circumferential * arms[i] ** 2
             out[o + V] += scale * circumferential * nz * nz  # the slip along t = (-n_z, n_y) moves the pipe too

@@ -16,9 +16,10 @@ import numpy as np
 
 from drill_sim.linalg._kernels import block_matvec_add, decoupled_solve, factorise_pinned, with_diagonal
 from drill_sim.physics._kernels import (add_contact_point_blocks, add_contact_point_product, contact_point_coefficients,
-                                       nonlinear_force, surface_at, surface_push, tangent_diagonal)
+                                       node_friction_stiffness, nonlinear_force, surface_at, surface_push,
+                                       tangent_diagonal)
 from drill_sim.physics.bundles import B_PRE_SLOPE, B_ROCK, B_WOB, BIT_RGD, C_HOOK, C_HOOK_TARGET, C_WOB_TARGET
-from drill_sim.physics.dofs import N_DOF, TX, W
+from drill_sim.physics.dofs import N_DOF, TX, V, W
 
 
 
@@ -34,6 +35,7 @@ class Scheme(NamedTuple):
     tolerance: float  # Newton convergence: max |residual| / force_scale
     force_scale: float  # reference force of the residual norm [N]
     renew_at: int  # the iteration of a step that renews the factor from the iterate's tangent (0: never)
+    switch_updates: bool = True  # update the factor for wall contacts that switch stick/slip (update_for_switches)
 
 
 class LinearMatrices(NamedTuple):
@@ -44,11 +46,30 @@ class LinearMatrices(NamedTuple):
     damping: tuple
 
 
+class FactorUpdates(NamedTuple):
+    """Rank-one updates of a factor for the wall contacts that switched stick/slip since it was made.
+
+    The matrix iterated with is S' = S + Σⱼ δⱼ uⱼ uⱼᵀ, uⱼ the circumferential slip direction
+    c = (-n_z, n_y, R_c) on (v, w, θx) of node ``node[j]`` and δⱼ the change of its friction
+    stiffness (:func:`update_for_switches`); S'⁻¹ is applied by Sherman-Morrison, one update
+    after the other: x ← x - wⱼ γⱼ (uⱼᵀ x), wⱼ = S'ⱼ₋₁⁻¹ uⱼ, γⱼ = δⱼ / (1 + δⱼ uⱼᵀ wⱼ).
+    """
+
+    vectors: np.ndarray  # (capacity, n_dof) the wⱼ
+    node: np.ndarray  # (capacity,) int64
+    shape: np.ndarray  # (capacity, 3) uⱼ on (v, w, θx)
+    delta: np.ndarray  # (capacity,) δⱼ [N/m]
+    gain: np.ndarray  # (capacity,) γⱼ [N/m]
+    used: np.ndarray  # (1,) int64, how many of the updates are in force
+    stiffness: np.ndarray  # per node: the friction stiffness (1+α) k_c that S' holds there [N/m]
+    stuck: np.ndarray  # per node, int8: the stick state S' holds there
+
+
 class Factor(NamedTuple):
     """The effective matrix S = c₀M + (1+α)(K + c₁C) + T and its Cholesky factor.
 
     T, the nonlinear tangent, is a diagonal at the nodes, a (w, θx) entry per node and the
-    contact points' element blocks.
+    contact points' element blocks. ``updates`` changes S for contacts that switched since.
     """
 
     rows: np.ndarray  # factor of S in the decoupled order, row layout (linalg._kernels)
@@ -59,6 +80,7 @@ class Factor(NamedTuple):
     stiffness_damping: tuple  # K + c₁C as node blocks
     position: np.ndarray  # node-major DOF → decoupled position (banded.decoupled_order)
     fixed_decoupled: np.ndarray  # bool per decoupled position: a fixed DOF
+    updates: FactorUpdates
 
 
 class Work(NamedTuple):
@@ -97,7 +119,7 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     q, v, a, fixed = state.q, state.v, state.a, string.fixed
     q1, v1, a1, g1 = trial.q, trial.v, trial.a, trial.g
     linear, total, residual, predictor = work.linear, work.total, work.residual, work.predictor_force
-    g0, diagonal, solve_work, rows, position = state.g, factor.diagonal, work.solve, factor.rows, factor.position
+    g0, diagonal, solve_work = state.g, factor.diagonal, work.solve
     n = q.size
     dt, alpha, c0, c1 = scheme.dt, scheme.alpha, scheme.c0, scheme.c1
     scale = 1.0 + alpha
@@ -121,6 +143,11 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     relative = 0.0
     previous = math.inf
     renewed = 0
+    updates = factor.updates
+    if scheme.switch_updates and updates.used[0] == updates.node.size:  # full: start afresh from the committed state
+        if not renew_factor(scheme, factor, string, params, cmd, state):
+            return max_iter + 1, math.inf, -1
+        renewed = 1
     for it in range(1, max_iter + 1):
         nonlinear_force(q1, v1, dt, string, params, cmd, state, surface, trial)
         worst = 0.0
@@ -148,10 +175,13 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
             if not renew_factor(scheme, factor, string, params, cmd, trial):
                 return max_iter + 1, math.inf, -1
             renewed = 1
+        elif scheme.switch_updates:
+            update_for_switches(scheme, factor, string, trial, solve_work)
         previous = relative
         for i in range(n):
-            linear[i] -= residual[i]  # S_lin Δ = -R - T Δ, first part
-        decoupled_solve(rows, position, residual, solve_work)
+            linear[i] -= residual[i]  # S_lin Δ = -R - T Δ - D Δ, first part
+        solve_updated(factor, residual, solve_work)
+        add_update_product(updates, residual, linear)  # - D Δ, Δ = -residual
         for i in range(n):
             if fixed[i]:
                 residual[i] = 0.0
@@ -165,6 +195,94 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
         add_contact_point_product(string, factor.point_tangent, residual, 1.0, linear)  # - T_points Δ, Δ = -residual
         add_roll_coupling_product(factor.roll_coupling, residual, linear)
     return max_iter + 1, relative, renewed
+
+
+@kernel
+def solve_updated(factor, x, work):
+    """x ← S'⁻¹ x: the factor's solve, then its rank-one updates one after the other (FactorUpdates)."""
+    decoupled_solve(factor.rows, factor.position, x, work)
+    updates = factor.updates
+    for j in range(updates.used[0]):
+        o = N_DOF * updates.node[j]
+        along = updates.shape[j, 0] * x[o + V] + updates.shape[j, 1] * x[o + W] + updates.shape[j, 2] * x[o + TX]
+        step = updates.gain[j] * along
+        w = updates.vectors[j]
+        for i in range(x.size):
+            x[i] -= w[i] * step
+
+
+@kernel
+def add_update_product(updates, x, out):
+    """out += D x, D = Σⱼ δⱼ uⱼ uⱼᵀ the factor's updates."""
+    for j in range(updates.used[0]):
+        o = N_DOF * updates.node[j]
+        u_v, u_w, u_tx = updates.shape[j, 0], updates.shape[j, 1], updates.shape[j, 2]
+        step = updates.delta[j] * (u_v * x[o + V] + u_w * x[o + W] + u_tx * x[o + TX])
+        out[o + V] += u_v * step
+        out[o + W] += u_w * step
+        out[o + TX] += u_tx * step
+
+
+@kernel
+def update_for_switches(scheme, factor, string, trial, work):
+    """Update S' for every node contact whose stick state in ``trial`` is not the one S' holds.
+
+    A wall contact that sticks or breaks loose within a step changes its friction stiffness
+    (1+α) k_c along its slip direction c by the stick spring and damper, k_t + c₁c_t, a large
+    share of that direction's diagonal; the modified Newton iteration on the old factor then
+    converges linearly, and a step with one such switch took 6.3 iterations where the tangent
+    of its own converged state takes 3.0 (default.yaml with the Stribeck wall, measured). So
+    each switch adds δ c cᵀ, δ the change of (1+α) k_c (:func:`node_friction_stiffness` at the
+    iterate), as a rank-one update (FactorUpdates): one solve instead of the factorisation
+    (measured: 12 against 45 µs). An update that would leave S' near singular
+    (1 + δ cᵀS'⁻¹c < 0.05) is not made; once the updates are full the next step renews the
+    factor from its committed state (:func:`hht_step`). Contact points inside elements keep
+    the factor as it is.
+    """
+    updates, fixed = factor.updates, string.fixed
+    scale = 1.0 + scheme.alpha
+    capacity = updates.node.size
+    for i in range(updates.stuck.size):
+        if trial.wall_stuck[i] == updates.stuck[i]:
+            continue
+        updates.stuck[i] = trial.wall_stuck[i]  # also when no update is made: not tried again every iteration
+        k = updates.used[0]
+        if k == capacity:
+            continue
+        o = N_DOF * i
+        r, _, _, circumferential, _ = node_friction_stiffness(i, trial.q, trial.v, scheme.dt, scheme.c1, string, trial)
+        delta = scale * circumferential - updates.stiffness[i]
+        if delta == 0.0 or r == 0.0:
+            continue
+        ny, nz = trial.q[o + V] / r, trial.q[o + W] / r  # also for a contact that has just left the wall
+        u_v = 0.0 if fixed[o + V] else -nz
+        u_w = 0.0 if fixed[o + W] else ny
+        u_tx = 0.0 if fixed[o + TX] else string.contact_radius[i]
+        w = updates.vectors[k]
+        w[:] = 0.0
+        w[o + V], w[o + W], w[o + TX] = u_v, u_w, u_tx
+        solve_updated(factor, w, work)  # S'⁻¹ c with the updates made so far
+        denominator = 1.0 + delta * (u_v * w[o + V] + u_w * w[o + W] + u_tx * w[o + TX])
+        if denominator < 0.05:
+            continue
+        updates.node[k] = i
+        updates.shape[k, 0], updates.shape[k, 1], updates.shape[k, 2] = u_v, u_w, u_tx
+        updates.delta[k] = delta
+        updates.gain[k] = delta / denominator
+        updates.stiffness[i] += delta
+        updates.used[0] = k + 1
+
+
+@kernel
+def reset_updates(scheme, factor, string, state):
+    """No updates; S' holds each node contact's friction stiffness and stick state of ``state``."""
+    updates = factor.updates
+    updates.used[0] = 0
+    scale = 1.0 + scheme.alpha
+    for i in range(updates.stuck.size):
+        _, _, _, circumferential, _ = node_friction_stiffness(i, state.q, state.v, scheme.dt, scheme.c1, string, state)
+        updates.stiffness[i] = scale * circumferential
+        updates.stuck[i] = state.wall_stuck[i]
 
 
 @kernel
@@ -192,6 +310,7 @@ def renew_factor(scheme, factor, string, params, cmd, state):
         matrix[position[N_DOF * i + W] - position[N_DOF * i + TX], position[N_DOF * i + TX]] += factor.roll_coupling[i]
     contact_point_coefficients(state.q, scheme.dt, scheme.c1, scheme.alpha, string, state, factor.point_tangent)
     add_contact_point_blocks(string, factor.point_tangent, factor.position, matrix)
+    reset_updates(scheme, factor, string, state)
     return factorise_pinned(matrix, factor.fixed_decoupled, factor.rows)
 
 

@@ -39,6 +39,7 @@ from drill_sim.units import rad_s_to_rpm
 
 FAST_ITERATIONS = 8  # modified-Newton iterations before a step is retried with a fresh factor
 RENEW_AT = 5  # a step's 5th iteration renews the factor from its iterate (3: 5-15 % faster, failed lab runs)
+UPDATE_CAPACITY = 8  # rank-one updates of a factor for stick/slip switches before it is renewed (kern.FactorUpdates)
 MAX_HALVINGS = 4  # a stalled step is retried down to dt / 2**MAX_HALVINGS
 BATCH_WALL_S = 0.05  # wall time of one numba batch in advance(): how often a stop request is seen
 MAX_BATCH_STEPS = 1 << 20
@@ -69,6 +70,7 @@ class _Level:
     diagonal: np.ndarray | None = None  # the tangent diagonal inside it
     point_tangent: np.ndarray | None = None  # the contact points' tangent blocks inside it
     roll_coupling: np.ndarray | None = None  # the nodes' (w, θx) tangent entries inside it
+    updates: kern.FactorUpdates | None = None  # its rank-one updates for contacts that switched stick/slip since
 
 
 @dataclass
@@ -251,15 +253,16 @@ class Simulator:
 
     def _factor(self, level: _Level) -> kern.Factor:
         assert level.rows is not None and level.diagonal is not None and level.roll_coupling is not None \
-            and level.point_tangent is not None, "factorised on first use"
+            and level.point_tangent is not None and level.updates is not None, "factorised on first use"
         return kern.Factor(level.rows, level.diagonal, level.roll_coupling, level.point_tangent, level.base_matrix,
-                           level.stiffness_damping, self._position, self._fixed_decoupled)
+                           level.stiffness_damping, self._position, self._fixed_decoupled, level.updates)
 
     @staticmethod
-    def _factor_copy(level: _Level) -> tuple[np.ndarray, ...]:
+    def _factor_copy(level: _Level) -> tuple[Any, ...]:
         assert level.rows is not None and level.diagonal is not None and level.roll_coupling is not None \
-            and level.point_tangent is not None, "factorised on first use"
-        return level.rows.copy(), level.diagonal.copy(), level.roll_coupling.copy(), level.point_tangent.copy()
+            and level.point_tangent is not None and level.updates is not None, "factorised on first use"
+        return (level.rows.copy(), level.diagonal.copy(), level.roll_coupling.copy(), level.point_tangent.copy(),
+                kern.FactorUpdates(*(field.copy() for field in level.updates)))
 
     def _factorise(self, level: _Level, state: pb.StepState, commands: np.ndarray) -> None:
         """Factor the effective matrix of ``level`` with the tangent of ``state``."""
@@ -268,6 +271,11 @@ class Simulator:
         level.diagonal = np.zeros(n)
         level.roll_coupling = np.zeros(self.model.n_nodes)
         level.point_tangent = np.zeros((self.string.point_element.size, physics_kernels.N_POINT_TANGENT))
+        nodes = self.model.n_nodes
+        level.updates = kern.FactorUpdates(
+            vectors=np.zeros((UPDATE_CAPACITY, n)), node=np.zeros(UPDATE_CAPACITY, dtype=np.int64),
+            shape=np.zeros((UPDATE_CAPACITY, 3)), delta=np.zeros(UPDATE_CAPACITY), gain=np.zeros(UPDATE_CAPACITY),
+            used=np.zeros(1, dtype=np.int64), stiffness=np.zeros(nodes), stuck=np.zeros(nodes, dtype=np.int8))
         if not kern.renew_factor(level.scheme, self._factor(level), self.string, self.params, commands, state):
             level.rows = None  # the next step factorises again
             raise self._failure(0, math.nan, state.axial_force)
@@ -380,7 +388,10 @@ class Simulator:
         self.state = self._initial.copy()
         del self._levels[1:]
         level = self._levels[0]
-        level.rows, level.diagonal, level.roll_coupling, level.point_tangent = (f.copy() for f in self._initial_factor)
+        rows, diagonal, roll_coupling, point_tangent, updates = self._initial_factor
+        level.rows, level.diagonal, level.roll_coupling, level.point_tangent = (
+            rows.copy(), diagonal.copy(), roll_coupling.copy(), point_tangent.copy())
+        level.updates = kern.FactorUpdates(*(field.copy() for field in updates))
 
     # ------------------------------------------------------------------ stepping
 
@@ -440,7 +451,7 @@ class Simulator:
         """One try at the step on ``level``'s factor; ``renew``: the factor may be renewed inside it
         (Scheme.renew_at). A renewed matrix that is not positive definite ends the try unconverged."""
         s = self.state
-        scheme = level.scheme if renew else level.scheme._replace(renew_at=0)
+        scheme = level.scheme if renew else level.scheme._replace(renew_at=0, switch_updates=False)
         iterations, residual, renewed = kern.hht_step(scheme, max_iter, self._factor(level), self.matrices,
                                                       self.string, self.params, s.commands, s.kernel_state, s.surface,
                                                       self._trial, self._work)
