@@ -1,22 +1,22 @@
 # The paper's field rig, calibrated: default.yaml with the values below fitted to the paper's figures
 # by `drill-sim study paper --calibrate` (drill_sim/study/calibrate.py states the procedure).
 # Command: drill-sim study paper --calibrate field --budget 12 --calibrate-duration 60 --write-configs config
-# Date: 2026-12-21 19:28 UTC
+# Date: 2026-12-21 22:08 UTC
 # Evaluations: 12 of a budget of 12, each the rig's study sweeps at 60 s per case (scored from 30 s)
 #
 # Fitted (why these bounds: PARAMETERS in drill_sim/study/calibrate.py, or --field-fit in the command):
-#   contact.stribeck_speed = 0.108   (start 0.1, bounds [0.02, 0.5], log)
-#   bit.rgd.wear_flat_length = 0.00621   (start 0.006, bounds [0.002, 0.012])
+#   contact.stribeck_speed = 0.0617   (start 0.1, bounds [0.02, 0.5], log)
+#   bit.rgd.wear_flat_length = 0.00825   (start 0.006, bounds [0.002, 0.012])
 # Physical (not fitted): every other value, as the stock config has it.
 #
-# Objective 0.4195 (mean over the targets of the mean squared residual; 1 = at the tolerance); 3 of 4 targets pass at 60 s per case.
+# Objective 0.2902 (mean over the targets of the mean squared residual; 1 = at the tolerance); 3 of 4 targets pass at 60 s per case.
 # Residuals per check (0 = the paper's value, |r| <= 1 within its tolerance; a trend or bound: 0 passes):
-#   fig7_peak_ratio (target): pass; residuals 0.897, -0.0882, -0.874, 0.115, 0.232, 0.134; ours 5.446, 3.947, 3.215, 2.645, 2.514, 2.448
-#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [5.446, 3.947, 3.215, 2.645, 2.514, 2.448]
-#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [97.5, 141, 172.4, 196.8, 224.5, 262.3]
-#   fig8_peak_flat (target): pass; residuals -0.169, -0.231, -0.084, -0.49, 0.345, 0.629; ours 134.6, 132.8, 136.9, 125.6, 148.9, 156.8
-#   fig8_stick_rises (target): FAIL; residuals 1.42, 0, 1.08, 0, 1.77; ours [10.7, 8.496, 10.61, 10.21, 13.59, 9.535]
-#   fig8_frequency_rises: FAIL; residuals 1.03, 0, 1.05, 1.28, 0; ours [4.798, 4.871, 4.725, 4.849, 5.545, 5.423]
+#   fig7_peak_ratio (target): FAIL; residuals -0.952, -0.645, -2.04, -0.479, -0.0493, 0.0316; ours 4.114, 3.613, 2.567, 2.413, 2.412, 2.411
+#   fig7_ratio_falls (target): pass; residuals 0, 0, 0, 0, 0; ours [4.114, 3.613, 2.567, 2.413, 2.412, 2.411]
+#   fig7_peak_rises: pass; residuals 0, 0, 0, 0, 0; ours [73.61, 129, 137.6, 179.5, 215.4, 258.3]
+#   fig8_peak_flat (target): pass; residuals -0.579, -0.497, -0.149, 0.126, 0.451, 0.648; ours 109.7, 111.8, 120.4, 127.2, 135.3, 140.2
+#   fig8_stick_rises (target): pass; residuals 0, 0, 0, 0, 0; ours [5.252, 8.159, 9.292, 9.697, 11.04, 13.66]
+#   fig8_frequency_rises: FAIL; residuals 1.03, 1.04, 1.41, 1.02, 1.13; ours [4.175, 4.243, 4.353, 5.354, 5.409, 5.726]
 
 material:
   youngs_modulus: 210000000000.0
@@ -57,7 +57,7 @@ contact:
   static_friction: 0.35
   kinetic_friction: 0.25
   presliding_displacement: 0.0002
-  stribeck_speed: 0.108
+  stribeck_speed: 0.0617
 top_drive:
   inertia: 500.0
   max_torque: 60000.0
@@ -80,7 +80,7 @@ bit:
     intrinsic_specific_energy: 80000000.0
     cutting_orientation: 0.7
     contact_strength: 60000000.0
-    wear_flat_length: 0.00621
+    wear_flat_length: 0.00825
     friction: 0.6
     geometry_number: 1.0
     contact_ramp_depth: 0.0002

@@ -109,12 +109,15 @@ def hht_step(scheme, max_iter, factor, matrices, string, params, cmd, state, sur
     of 15 000 steps failed 8 iterations when the factor was renewed only after a step). An
     iterate moving away is no place to take a tangent (on the lab rig near its buckling load
     such renewals ended runs). ``renewed`` is 1 then, -1 if the renewed matrix was not positive
-    definite (the factor is then unusable), else 0.
+    definite (the factor is then unusable), else 0. Every other iteration updates S for the node
+    contacts whose stick state in the iterate is not the one S holds (:func:`update_for_switches`,
+    with ``scheme.switch_updates``); a step that finds the updates full first renews the factor
+    from the committed state.
 
     The linear part of the residual, M a₁ + (1+α)(K q₁ + C v₁), is computed by products once per
-    step and then updated without products: a correction Δ changes it by S_lin Δ, and S Δ = -R
-    by construction, so S_lin Δ = -R - T Δ with T the tangent in S (its diagonal, the nodes'
-    (w, θx) entries and the contact points' blocks).
+    step and then updated without products: a correction Δ changes it by S_lin Δ, and S' Δ = -R
+    by construction, so S_lin Δ = -R - T Δ - D Δ with T the tangent in S (its diagonal, the
+    nodes' (w, θx) entries and the contact points' blocks) and D its updates (FactorUpdates).
     """
     q, v, a, fixed = state.q, state.v, state.a, string.fixed
     q1, v1, a1, g1 = trial.q, trial.v, trial.a, trial.g
