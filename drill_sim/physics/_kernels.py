@@ -426,10 +426,9 @@ def _bingham_torque(speed, node, mud):
     is below 1e-13 x. The torque is within 1e-13 of the exact one (test/physics/test_mud.py holds
     it to 1e-12 against the root to 50 digits).
     """
-    mu_p = mud.plastic_viscosity
     if speed >= mud.full_shear_speed[node]:  # the whole annulus is sheared
         c = mud.torque_coefficient[node]
-        return c * mu_p * speed + mud.full_yield_torque[node], c * mu_p
+        return c * speed + mud.full_yield_torque[node], c
     rate = mud.plug_rate  # τ_y > 0 here: with τ_y = 0 the whole gap always flows
     target = rate * speed
     s = math.sqrt(2.0 * target)

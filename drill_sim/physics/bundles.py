@@ -161,8 +161,8 @@ class MudParameters(NamedTuple):
     consistency: float  # K [Pa·sⁿ]
     flow_index: float  # n [-]
     yield_speed: float  # Ω_y, below which the yield/power-law torque ramps linearly to zero [rad/s]
-    # per node: t(Ω) = torque_coefficient·Ω (Newtonian), torque_coefficient·(μ_p Ω) + full_yield_torque
-    # once the whole gap shears (Bingham), torque_coefficient·Ωⁿ (power law) [N·m/m per unit]
+    # per node: t(Ω) = torque_coefficient·Ω (Newtonian), torque_coefficient·Ω + full_yield_torque once
+    # the whole gap shears (Bingham), torque_coefficient·Ωⁿ (power law) [N·m·s/m, resp. N·m·sⁿ/m]
     torque_coefficient: np.ndarray
     full_yield_torque: np.ndarray  # Bingham: 4π τ_y ln(R_h/R) / (R⁻² - R_h⁻²) [N·m/m]
     plug_torque: np.ndarray  # Bingham: 2π τ_y R², the torque per metre that just yields the mud at the pipe [N·m/m]
@@ -198,7 +198,7 @@ def mud_parameters(rheology: int, plastic_viscosity: float, yield_point: float, 
         torque = 2.0 * math.pi * consistency * (2.0 / (n * gap)) ** n
         drag = 2.0 * math.pi * consistency * (2.0 * radius ** (-2.0 / n) / (n * gap)) ** (n - 1.0) / log_gap
     else:
-        torque = shear_gap * (plastic_viscosity if rheology == MUD_NEWTONIAN else 1.0)
+        torque = shear_gap * plastic_viscosity
         drag = 2.0 * math.pi * plastic_viscosity / log_gap
         if rheology == MUD_BINGHAM:
             full_yield = shear_gap * yield_point * log_gap
